@@ -2,7 +2,8 @@
 reconstruction on primitive variables, slip-wall mirror and Riemann-invariant far field.
 
 All quantities are nondimensional: rho_inf = 1, a_inf = 1 (so p_inf = 1/gamma), chord = 1.
-Conserved state ``w = (rho, rho u, rho v, E)``, primitive ``P = (rho, u, v, p)``.
+Conserved state ``w = (rho, rho u, rho v[, rho w], E)``, primitive ``P = (rho, u, v[, w], p)``:
+every kernel takes its dimension from the length of the face vector, so 2D and 3D share them.
 
 Face kernels share one signature (see :func:`face_kernel`) so that the residual and every
 Jacobian block (state slots, face area vector, face grid flux, wall data) come from CasADi AD
@@ -15,14 +16,28 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["FACE_KINDS", "N_IN", "FaceFlux", "RoeFlux", "SchemeOptions", "face_kernel"]
+__all__ = ["FACE_KINDS", "N_IN", "FaceFlux", "RoeFlux", "SchemeOptions", "face_kernel",
+           "n_inputs", "n_var"]
 
-# kernel input layout: 4 state slots (a, b, c, d) x 4, S (2), vS (1), wall aux (Sx, Sy, vS),
-# free-stream primitives (4, not differentiated)
-N_SLOT_IN = 16
-N_GEOM_IN = 6           # S(2), vS(1), aux(3)
-N_IN = N_SLOT_IN + N_GEOM_IN
+# kernel input layout for ndim d (n_var = d + 2 conserved variables): 4 state slots
+# (a, b, c, d) x n_var, S (d), vS (1), wall aux (S (d), vS (1)); then the free-stream
+# primitives (n_var, not differentiated)
 FACE_KINDS = ("interior", "nearwall", "wall", "farfield")
+
+
+def n_var(ndim: int) -> int:
+    """Conserved variables per cell: rho, rho u (ndim components), E."""
+    return ndim + 2
+
+
+def n_inputs(ndim: int) -> int:
+    """Differentiated kernel inputs per face: 4 states, S, vS, aux S, aux vS."""
+    return 4 * n_var(ndim) + 2 * (ndim + 1)
+
+
+# the 2D layout (kept as names: 16 state inputs, 22 in all)
+N_SLOT_IN = 4 * n_var(2)
+N_IN = n_inputs(2)
 
 
 @dataclass(frozen=True)
@@ -46,17 +61,25 @@ class SchemeOptions:
                 self.entropy_fix_convective)
 
 
+def _dot(a, b):
+    out = a[0] * b[0]
+    for x, y in zip(a[1:], b[1:]):
+        out = out + x * y
+    return out
+
+
 def prim(w, gamma):
+    """Conserved (rho, rho u..., E) -> primitive (rho, u..., p), any dimension."""
     rho = w[0]
-    u = w[1] / rho
-    v = w[2] / rho
-    p = (gamma - 1.0) * (w[3] - 0.5 * rho * (u * u + v * v))
-    return [rho, u, v, p]
+    vel = [w[k] / rho for k in range(1, len(w) - 1)]
+    p = (gamma - 1.0) * (w[-1] - 0.5 * rho * _dot(vel, vel))
+    return [rho, *vel, p]
 
 
 def cons(P, gamma):
-    rho, u, v, p = P
-    return [rho, rho * u, rho * v, p / (gamma - 1.0) + 0.5 * rho * (u * u + v * v)]
+    """Primitive (rho, u..., p) -> conserved (rho, rho u..., E), any dimension."""
+    rho, vel, p = P[0], list(P[1:-1]), P[-1]
+    return [rho, *(rho * u for u in vel), p / (gamma - 1.0) + 0.5 * rho * _dot(vel, vel)]
 
 
 def van_albada(a, b, eps2):
@@ -71,11 +94,12 @@ def _harten(lam, delta):
 
 
 class FaceFlux:
-    """Numerical flux interface: ``flux(PL, PR, S, vS) -> F`` (4 SX expressions).
+    """Numerical flux interface: ``flux(PL, PR, S, vS) -> F`` (n_var SX expressions).
 
-    ``PL``, ``PR`` primitive states (lists of 4 SX), ``S = (Sx, Sy)`` the face area vector
-    (length-weighted normal, from L to R), ``vS`` the face grid volume flux ``xdot . S``.
-    ``F`` is the ALE flux through the face (conserved components).
+    ``PL``, ``PR`` primitive states (lists of n_var SX: rho, velocity components, p),
+    ``S`` the face area vector (list of ndim SX, area-weighted normal from L to R), ``vS``
+    the face grid volume flux ``xdot . S``. ``F`` is the ALE flux through the face
+    (conserved components). One expression for every dimension.
     """
 
     def flux(self, PL, PR, S, vS, opts: SchemeOptions):  # pragma: no cover - interface
@@ -87,63 +111,64 @@ class RoeFlux(FaceFlux):
 
     Chosen over Osher/AUSM+ because its dissipation is a closed-form smooth function of the
     states away from the (C1) entropy-fix switch, which keeps the exact Jacobian cheap.
+    The shear waves are written with the tangential velocity jump as a vector
+    (du_t = du - (du . n) n), so the same expression serves 2D and 3D.
     """
 
     def flux(self, PL, PR, S, vS, opts: SchemeOptions):
         g = opts.gamma
-        rL, uL, vL, pL = PL
-        rR, uR, vR, pR = PR
-        area = ca.sqrt(S[0] * S[0] + S[1] * S[1])
-        nx, ny = S[0] / area, S[1] / area
+        d = len(S)
+        rL, uL, pL = PL[0], list(PL[1:-1]), PL[-1]
+        rR, uR, pR = PR[0], list(PR[1:-1]), PR[-1]
+        area = ca.sqrt(_dot(S, S))
+        n = [s_ / area for s_ in S]
         vn = vS / area
-        HL = g / (g - 1.0) * pL / rL + 0.5 * (uL * uL + vL * vL)
-        HR = g / (g - 1.0) * pR / rR + 0.5 * (uR * uR + vR * vR)
-        thL = uL * S[0] + vL * S[1] - vS
-        thR = uR * S[0] + vR * S[1] - vS
-        FL = [rL * thL, rL * uL * thL + pL * S[0], rL * vL * thL + pL * S[1],
+        HL = g / (g - 1.0) * pL / rL + 0.5 * _dot(uL, uL)
+        HR = g / (g - 1.0) * pR / rR + 0.5 * _dot(uR, uR)
+        thL = _dot(uL, S) - vS
+        thR = _dot(uR, S) - vS
+        FL = [rL * thL, *(rL * uL[k] * thL + pL * S[k] for k in range(d)),
               rL * HL * thL + pL * vS]
-        FR = [rR * thR, rR * uR * thR + pR * S[0], rR * vR * thR + pR * S[1],
+        FR = [rR * thR, *(rR * uR[k] * thR + pR * S[k] for k in range(d)),
               rR * HR * thR + pR * vS]
         sl, sr = ca.sqrt(rL), ca.sqrt(rR)
         rh = sl * sr
-        uh = (sl * uL + sr * uR) / (sl + sr)
-        vh = (sl * vL + sr * vR) / (sl + sr)
+        uh = [(sl * uL[k] + sr * uR[k]) / (sl + sr) for k in range(d)]
         Hh = (sl * HL + sr * HR) / (sl + sr)
-        qq = 0.5 * (uh * uh + vh * vh)
+        qq = 0.5 * _dot(uh, uh)
         ah = ca.sqrt((g - 1.0) * (Hh - qq))
-        unh = uh * nx + vh * ny
-        uth = -uh * ny + vh * nx
+        unh = _dot(uh, n)
         dr, dp = rR - rL, pR - pL
-        dun = (uR - uL) * nx + (vR - vL) * ny
-        dut = -(uR - uL) * ny + (vR - vL) * nx
+        du = [uR[k] - uL[k] for k in range(d)]
+        dun = _dot(du, n)
+        dut = [du[k] - dun * n[k] for k in range(d)]
         lam1 = _harten(unh - vn - ah, opts.entropy_fix * ah)
         lam2 = _harten(unh - vn, opts.entropy_fix_convective * ah)
         lam3 = _harten(unh - vn + ah, opts.entropy_fix * ah)
         a1 = (dp - rh * ah * dun) / (2.0 * ah * ah)
         a2 = dr - dp / (ah * ah)
         a3 = (dp + rh * ah * dun) / (2.0 * ah * ah)
-        a4 = rh * dut
-        r1 = [1.0, uh - ah * nx, vh - ah * ny, Hh - ah * unh]
-        r2 = [1.0, uh, vh, qq]
-        r3 = [1.0, uh + ah * nx, vh + ah * ny, Hh + ah * unh]
-        r4 = [0.0, -ny, nx, uth]
+        r1 = [1.0, *(uh[k] - ah * n[k] for k in range(d)), Hh - ah * unh]
+        r2 = [1.0, *uh, qq]
+        r3 = [1.0, *(uh[k] + ah * n[k] for k in range(d)), Hh + ah * unh]
+        # shear waves: rho_hat times the tangential jump, its kinetic energy in E
+        r4 = [0.0, *(rh * dut[k] for k in range(d)), rh * _dot(uh, dut)]
         out = []
-        for k in range(4):
-            diss = lam1 * a1 * r1[k] + lam2 * (a2 * r2[k] + a4 * r4[k]) + lam3 * a3 * r3[k]
+        for k in range(d + 2):
+            diss = lam1 * a1 * r1[k] + lam2 * (a2 * r2[k] + r4[k]) + lam3 * a3 * r3[k]
             out.append(0.5 * (FL[k] + FR[k]) - 0.5 * area * diss)
         return out
 
 
 def mirror(P, Sw, vSw):
-    """Slip-wall ghost state: velocity reflected relative to the moving wall.
-
-    ``u_g = u - 2 (u . n - vn) n`` with ``n = Sw/|Sw|``, ``vn = vSw/|Sw|``; rho, p unchanged.
-    """
-    rho, u, v, p = P
-    area = ca.sqrt(Sw[0] * Sw[0] + Sw[1] * Sw[1])
-    nx, ny = Sw[0] / area, Sw[1] / area
-    rel = u * nx + v * ny - vSw / area
-    return [rho, u - 2.0 * rel * nx, v - 2.0 * rel * ny, p]
+    """Slip-wall (and symmetry-plane) ghost state: velocity reflected relative to the
+    moving wall, ``u_g = u - 2 (u . n - vn) n`` with ``n = Sw/|Sw|``, ``vn = vSw/|Sw|``;
+    rho, p unchanged."""
+    rho, u, p = P[0], list(P[1:-1]), P[-1]
+    area = ca.sqrt(_dot(Sw, Sw))
+    n = [s_ / area for s_ in Sw]
+    rel = _dot(u, n) - vSw / area
+    return [rho, *(u[k] - 2.0 * rel * n[k] for k in range(len(u))), p]
 
 
 def riemann_farfield(Pi, Pinf, S, vS, gamma):
@@ -153,67 +178,76 @@ def riemann_farfield(Pi, Pinf, S, vS, gamma):
     entropy and tangential velocity from the upwind side (interior on outflow).
     """
     g = gamma
-    area = ca.sqrt(S[0] * S[0] + S[1] * S[1])
-    nx, ny = S[0] / area, S[1] / area
+    d = len(S)
+    area = ca.sqrt(_dot(S, S))
+    n = [s_ / area for s_ in S]
     vn = vS / area
-    ri, ui, vi, pi = Pi
-    r0, u0, v0, p0 = Pinf
+    ri, ui, pi = Pi[0], list(Pi[1:-1]), Pi[-1]
+    r0, u0, p0 = Pinf[0], list(Pinf[1:-1]), Pinf[-1]
     ai = ca.sqrt(g * pi / ri)
     a0 = ca.sqrt(g * p0 / r0)
-    uni = ui * nx + vi * ny - vn
-    un0 = u0 * nx + v0 * ny - vn
+    uni = _dot(ui, n) - vn
+    un0 = _dot(u0, n) - vn
     rp = uni + 2.0 * ai / (g - 1.0)
     rm = un0 - 2.0 * a0 / (g - 1.0)
     unb = 0.5 * (rp + rm)
     ab = 0.25 * (g - 1.0) * (rp - rm)
     out = unb > 0
     sb = ca.if_else(out, pi / ri**g, p0 / r0**g)
-    utb = ca.if_else(out, -ui * ny + vi * nx, -u0 * ny + v0 * nx)
+    # tangential velocity of the upwind side (the normal part removed)
+    uni_abs, un0_abs = _dot(ui, n), _dot(u0, n)
+    utb = [ca.if_else(out, ui[k] - uni_abs * n[k], u0[k] - un0_abs * n[k]) for k in range(d)]
     rb = (ab * ab / (g * sb)) ** (1.0 / (g - 1.0))
     pb = rb * ab * ab / g
     unb_abs = unb + vn
-    return [rb, unb_abs * nx - utb * ny, unb_abs * ny + utb * nx, pb]
+    return [rb, *(unb_abs * n[k] + utb[k] for k in range(d)), pb]
 
 
 def _left(PLL, PL, PR, opts):
     """MUSCL left face state ``P_L + psi(P_L - P_LL, P_R - P_L) / 2``, per component."""
     return [PL[k] + 0.5 * van_albada(PL[k] - PLL[k], PR[k] - PL[k], opts.limiter_eps2)
-            for k in range(4)]
+            for k in range(len(PL))]
 
 
 def _right(PL, PR, PRR, opts):
     """MUSCL right face state ``P_R - psi(P_R - P_L, P_RR - P_R) / 2``, per component."""
     return [PR[k] - 0.5 * van_albada(PR[k] - PL[k], PRR[k] - PR[k], opts.limiter_eps2)
-            for k in range(4)]
+            for k in range(len(PL))]
 
 
 def face_kernel(kind: str, opts: SchemeOptions, flux: FaceFlux | None = None,
-                with_pinf_jacobian: bool = False):
-    """CasADi Functions ``(x[22], pinf[4]) -> F[4]`` and ``-> (F[4], J[4x22])``, one face kind
-    (and ``-> dF/dpinf[4x4]`` if ``with_pinf_jacobian``; only the far field depends on it).
+                with_pinf_jacobian: bool = False, ndim: int = 2):
+    """CasADi Functions ``(x[n_in], pinf[n_var]) -> F[n_var]`` and ``-> (F, J[n_var x n_in])``
+    for one face kind in ``ndim`` dimensions (and ``-> dF/dpinf`` if
+    ``with_pinf_jacobian``; only the far field depends on it). ``n_in = n_inputs(ndim)``.
 
-    ``x = [w_a, w_b, w_c, w_d, Sx, Sy, vS, Swx, Swy, vSw]``: the four conserved states of
-    the stencil (LL, L, R, RR), the face area vector, the face grid flux, and wall data
-    (area vector and grid flux of the wall face of the column; used by "nearwall").
+    ``x = [w_a, w_b, w_c, w_d, S, vS, Sw, vSw]``: the four conserved states of the stencil
+    (LL, L, R, RR), the face area vector, the face grid flux, and wall data (area vector and
+    grid flux of the mirror face of the stencil; used by "nearwall").
 
     kinds
     -----
     interior : MUSCL from (LL, L, R, RR).
-    nearwall : first interior j-face; LL is the mirror of L across the wall face.
-    wall     : slot c = first cell, d = second; ghost = mirror(c), W_L = mirror(W_R).
-    farfield : slot b = last cell (first order); W_R = Riemann-invariant boundary state.
+    nearwall : first face off a mirror boundary (wall, symmetry plane); LL is the mirror of
+               L across that boundary face.
+    wall     : mirror boundary face; slot c = first cell, d = second; ghost = mirror(c),
+               W_L = mirror(W_R) (S points into the fluid).
+    farfield : slot b = last cell (first order); W_R = Riemann-invariant boundary state (S
+               points out of the fluid).
     """
     flux = flux or RoeFlux()
     g = opts.gamma
-    x = ca.SX.sym("x", N_IN)
-    pinf = ca.SX.sym("pinf", 4)
-    wa, wb, wc, wd = (x[4 * k:4 * k + 4] for k in range(4))
-    S = [x[16], x[17]]
-    vS = x[18]
-    Sw = [x[19], x[20]]
-    vSw = x[21]
-    Pa, Pb, Pc, Pd = (prim(w, g) for w in (wa, wb, wc, wd))
-    Pinf = [pinf[k] for k in range(4)]
+    nv = n_var(ndim)
+    x = ca.SX.sym("x", n_inputs(ndim))
+    pinf = ca.SX.sym("pinf", nv)
+    wa, wb, wc, wd = (x[nv * k:nv * k + nv] for k in range(4))
+    o = 4 * nv
+    S = [x[o + k] for k in range(ndim)]
+    vS = x[o + ndim]
+    Sw = [x[o + ndim + 1 + k] for k in range(ndim)]
+    vSw = x[o + 2 * ndim + 1]
+    Pa, Pb, Pc, Pd = (prim([w[k] for k in range(nv)], g) for w in (wa, wb, wc, wd))
+    Pinf = [pinf[k] for k in range(nv)]
     second = opts.order == 2
     if kind == "interior" or kind == "nearwall":
         if kind == "nearwall":
@@ -236,9 +270,9 @@ def face_kernel(kind: str, opts: SchemeOptions, flux: FaceFlux | None = None,
     else:
         raise ValueError(f"unknown face kind {kind!r}")
     F = ca.densify(ca.vertcat(*flux.flux(WL, WR, S, vS, opts)))
-    # dense: the mapped buffer output is read as a dense (4 x 22) column-major block per face
+    # dense: the mapped buffer output is read as a dense (n_var x n_in) column-major block
     J = ca.densify(ca.jacobian(F, x))
-    name = f"face_{kind}_o{opts.order}"
+    name = f"face_{kind}_o{opts.order}_{ndim}d"
     fF = ca.Function(name, [x, pinf], [F], ["x", "pinf"], ["F"])
     fJ = ca.Function(name + "_jac", [x, pinf], [F, J], ["x", "pinf"], ["F", "J"])
     if with_pinf_jacobian:

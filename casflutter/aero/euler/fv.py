@@ -29,10 +29,10 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from casflutter.aero.euler.flux import FACE_KINDS, N_IN, SchemeOptions, face_kernel
+from casflutter.aero.euler.flux import FACE_KINDS, SchemeOptions, face_kernel, n_inputs, n_var
 from casflutter.aero.euler.grid import OGrid, quad_areas
 
-__all__ = ["EulerFV", "Forces", "freestream", "vortex_farfield"]
+__all__ = ["EulerFV", "FiniteVolume", "Forces", "freestream", "vortex_farfield"]
 
 
 def freestream(mach: float, alpha_deg: float, gamma: float = 1.4) -> np.ndarray:
@@ -77,16 +77,20 @@ def vortex_farfield(xy, mach: float, alpha_deg: float, circulation: float,
 
 
 def prim_to_cons(P: np.ndarray, gamma: float = 1.4) -> np.ndarray:
+    """Primitive (..., n_var) (rho, u..., p) -> conserved (rho, rho u..., E), any dimension."""
     P = np.asarray(P, dtype=float)
-    rho, u, v, p = np.moveaxis(P, -1, 0)
-    return np.stack([rho, rho * u, rho * v, p / (gamma - 1) + 0.5 * rho * (u * u + v * v)], -1)
+    rho, vel, p = P[..., :1], P[..., 1:-1], P[..., -1:]
+    E = p / (gamma - 1) + 0.5 * rho * np.sum(vel * vel, -1, keepdims=True)
+    return np.concatenate([rho, rho * vel, E], -1)
 
 
 def cons_to_prim(w: np.ndarray, gamma: float = 1.4) -> np.ndarray:
-    rho = w[..., 0]
-    u, v = w[..., 1] / rho, w[..., 2] / rho
-    p = (gamma - 1) * (w[..., 3] - 0.5 * rho * (u * u + v * v))
-    return np.stack([rho, u, v, p], -1)
+    """Conserved (..., n_var) -> primitive (rho, u..., p), any dimension."""
+    w = np.asarray(w, dtype=float)
+    rho = w[..., :1]
+    vel = w[..., 1:-1] / rho
+    p = (gamma - 1) * (w[..., -1:] - 0.5 * rho * np.sum(vel * vel, -1, keepdims=True))
+    return np.concatenate([rho, vel, p], -1)
 
 
 class _Mapped:
@@ -113,7 +117,9 @@ class _Mapped:
 @dataclass(frozen=True)
 class FaceSet:
     """Faces of one kind: stencil slots (n, 4) cell ids (-1 unused), left/right cell (-1:
-    boundary), face ids into the global face list and the wall face id of the column."""
+    boundary), face ids into the global face list, the mirror face id of the stencil
+    (``aux``, -1: none) and ``sign`` (n,): +1 where the kernel's face vector is the grid's,
+    -1 where the kind's convention (wall: into the fluid; far field: out of it) flips it."""
 
     kind: str
     slots: np.ndarray
@@ -121,6 +127,7 @@ class FaceSet:
     right: np.ndarray
     face: np.ndarray
     aux: np.ndarray
+    sign: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -138,8 +145,263 @@ class Forces:
     cm: float
 
 
-class EulerFV:
-    """Second-order Roe / MUSCL finite-volume Euler operator on an :class:`OGrid`.
+class FiniteVolume:
+    """The dimension-generic core of the cell-centred Euler operator: face kernels mapped
+    over face sets, the residual scatter, the exact Jacobian on a fixed block pattern and
+    the geometric derivatives.
+
+    A subclass supplies the topology (``self.sets``: :class:`FaceSet` per kind, ``n_cells``,
+    ``n_faces``), the geometry (:meth:`geometry`, :meth:`volumes`, reference nodes ``X0``)
+    and the free stream (:meth:`freestream_primitives`), then calls :meth:`_finish_topology`.
+    The state ``w`` is (n_cells, n_var), unknowns ``w.ravel()`` cell-major, so Jacobians are
+    n_var x n_var block sparse.
+    """
+
+    ndim = 2
+
+    def _init_core(self, opts: SchemeOptions | None, parallel: int):
+        self.opts = opts or SchemeOptions()
+        self.gamma = self.opts.gamma
+        self.nv = n_var(self.ndim)
+        self.n = self.nv * self.n_cells
+        self._parallel = parallel
+        self._kernels: dict = {}
+
+    # ------------------------------------------------------------------ topology
+    def _finish_topology(self, parts: dict):
+        """``parts[kind]``: list of (slots, left, right, face, aux, sign) tuples."""
+        sets = {}
+        for kind in FACE_KINDS:
+            if kind not in parts:
+                continue
+            cols = list(zip(*parts[kind]))
+            sets[kind] = FaceSet(kind, *(np.concatenate(c) for c in cols[:5]),
+                                 np.concatenate(cols[5]).astype(float))
+        self.sets = sets
+        # scatter matrix: R = Sc @ F_all, +1 on the left cell, -1 on the right cell; a face
+        # whose kernel vector is flipped carries the flux of the flipped vector
+        rows, cols, vals = [], [], []
+        for fs in sets.values():
+            for side, sgn in ((fs.left, 1.0), (fs.right, -1.0)):
+                m = side >= 0
+                rows.append(side[m])
+                cols.append(fs.face[m])
+                vals.append(sgn * fs.sign[m])
+        self.scatter = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                      np.concatenate(cols))), shape=(self.n_cells, self.n_faces))
+        self._build_pattern()
+
+    def _build_pattern(self):
+        """Fixed CSR pattern of dR/dw and the map from kernel-Jacobian entries into it."""
+        nv = self.nv
+        self._jmaps = {}
+        keys = []
+        r4, c4 = np.meshgrid(np.arange(nv), np.arange(nv), indexing="ij")
+        for kind, fs in self.sets.items():
+            entries = []
+            for s in range(4):
+                for side, sgn in ((fs.left, 1.0), (fs.right, -1.0)):
+                    m = (fs.slots[:, s] >= 0) & (side >= 0)
+                    f = np.nonzero(m)[0]
+                    row = nv * side[f][:, None, None] + r4[None]
+                    col = nv * fs.slots[f, s][:, None, None] + c4[None]
+                    entries.append((f, s, sgn * fs.sign[f], row.ravel(), col.ravel()))
+                    keys.append(row.ravel().astype(np.int64) * self.n + col.ravel())
+            self._jmaps[kind] = entries
+        # diagonal blocks always present (pseudo-time term)
+        d = np.arange(self.n_cells)
+        rd = (nv * d[:, None, None] + r4[None]).ravel()
+        cd = (nv * d[:, None, None] + c4[None]).ravel()
+        keys.append(rd.astype(np.int64) * self.n + cd)
+        allkeys = np.concatenate(keys)
+        uniq, inv = np.unique(allkeys, return_inverse=True)
+        self._nnz = uniq.size
+        rows, cols = uniq // self.n, uniq % self.n
+        index_type = np.int32 if self._nnz < 2**31 else np.int64
+        self._indptr = np.searchsorted(rows, np.arange(self.n + 1)).astype(index_type)
+        self._indices = cols.astype(index_type)
+        pos = iter(np.split(inv, np.cumsum([k.size for k in keys])[:-1]))
+        for kind in self.sets:
+            self._jmaps[kind] = [(f, s, sgn, next(pos)) for (f, s, sgn, _, _) in
+                                 self._jmaps[kind]]
+        self._diag_pos = next(pos).reshape(self.n_cells, nv, nv)
+
+    def _kernel(self, kind, order, jac):
+        key = (kind, order, jac)
+        if key not in self._kernels:
+            opts = SchemeOptions(*((self.opts.gamma, order) + self.opts.key()[2:]))
+            fF, fJ = face_kernel(kind, opts, ndim=self.ndim)
+            fs = self.sets[kind]
+            self._kernels[key] = _Mapped(fJ if jac else fF, fs.face.size, self._parallel)
+        return self._kernels[key]
+
+    # ------------------------------------------------------------------ geometry
+    def geometry(self, X=None, Xd=None):  # pragma: no cover - interface
+        """``(S, vS)`` of all faces: (n_faces, ndim), (n_faces,)."""
+        raise NotImplementedError
+
+    def volumes(self, X=None) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def volumes_derivative(self, X, dX) -> np.ndarray:
+        """Directional derivative of the cell volumes along node displacement ``dX``.
+
+        Exact by a central difference of unit step: a cell area is quadratic in the nodes
+        (2D), a trilinear hexahedron's volume cubic, and for a cubic
+        (V(X + dX) - V(X - dX)) / 2 = dV.dX + (1/6) d3V[dX]^3: the cubic term is removed by
+        the step-1/2 difference (Richardson)."""
+        d1 = 0.5 * (self.volumes(X + dX) - self.volumes(X - dX))
+        if self.ndim == 2:
+            return d1
+        d2 = self.volumes(X + 0.5 * dX) - self.volumes(X - 0.5 * dX)
+        return (4.0 * d2 - d1) / 3.0
+
+    def geometry_derivative(self, X, Xd, dX, dXd):
+        """Directional derivatives ``(dS, dvS_x, dvS_v)`` of the face vectors and face grid
+        fluxes along node displacement ``dX`` and node velocity ``dXd``: exact, since S and
+        vS are at most quadratic in X (central difference of unit step) and vS is linear in
+        Xd."""
+        Xd0 = np.zeros_like(X) if Xd is None else Xd
+        Sp, vp = self.geometry(X + dX, Xd0)
+        Sm, vm = self.geometry(X - dX, Xd0)
+        return 0.5 * (Sp - Sm), 0.5 * (vp - vm), self.geometry(X, dXd)[1]
+
+    def freestream_primitives(self, mach, alpha_deg):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def _farfield_primitives(self, fs, mach, alpha_deg, circulation):
+        """Far-field primitives per far-field face (n, n_var)."""
+        return np.repeat(np.broadcast_to(self.freestream_primitives(mach, alpha_deg),
+                                         (1, self.nv)), fs.face.size, 0)
+
+    # ------------------------------------------------------------------ kernels
+    def _inputs(self, fs: FaceSet, w, S, vS):
+        slots = np.where(fs.slots >= 0, fs.slots, 0)
+        aux = np.where(fs.aux >= 0, fs.aux, fs.face)
+        sg = fs.sign[:, None]
+        return np.concatenate([w[slots].reshape(-1, 4 * self.nv), sg * S[fs.face],
+                               sg * vS[fs.face, None], S[aux], vS[aux, None]], axis=1)
+
+    def face_fluxes(self, w, mach, alpha_deg, X=None, Xd=None, *, order=None, jac=False,
+                    circulation: float = 0.0, kinds=None):
+        """Per-kind face fluxes (and kernel Jacobians (n, n_in, n_var) if ``jac``), for
+        ``kinds`` (default all)."""
+        order = order or self.opts.order
+        S, vS = self.geometry(X, Xd)
+        out = {}
+        for kind, fs in self.sets.items():
+            if kinds is not None and kind not in kinds:
+                continue
+            xin = self._inputs(fs, w, S, vS)
+            if kind == "farfield":
+                pk = self._farfield_primitives(fs, mach, alpha_deg, circulation)
+            else:
+                pk = np.zeros((fs.face.size, self.nv))
+            res = self._kernel(kind, order, jac)(xin, pk)
+            out[kind] = ((res[0], res[1].reshape(-1, n_inputs(self.ndim), self.nv)) if jac
+                         else (res[0], None))
+        return out
+
+    def _scatter(self, per_kind) -> np.ndarray:
+        F = np.zeros((self.n_faces, self.nv))
+        for kind, fs in self.sets.items():
+            F[fs.face] = per_kind[kind]
+        return self.scatter @ F
+
+    def residual(self, w, mach, alpha_deg=0.0, X=None, Xd=None, *, order=None,
+                 circulation: float = 0.0):
+        """R (n_cells, n_var): net flux out of each cell (2D: far-field vortex of
+        ``circulation``)."""
+        w = np.asarray(w, dtype=float).reshape(self.n_cells, self.nv)
+        ff = self.face_fluxes(w, mach, alpha_deg, X, Xd, order=order, circulation=circulation)
+        return self._scatter({k: v[0] for k, v in ff.items()})
+
+    def jacobian(self, w, mach, alpha_deg=0.0, X=None, Xd=None, *, order=None,
+                 diag=None, return_residual=False, circulation: float = 0.0):
+        """Exact dR/dw (n, n) CSR of the residual of ``order`` (limiter included), at fixed
+        far-field ``circulation``.
+
+        ``diag`` (n_cells,) optional: adds ``diag[c] * I`` on the diagonal blocks
+        (pseudo-time term) without changing the pattern.
+        """
+        nv = self.nv
+        w = np.asarray(w, dtype=float).reshape(self.n_cells, nv)
+        ff = self.face_fluxes(w, mach, alpha_deg, X, Xd, order=order, jac=True,
+                              circulation=circulation)
+        pos_all, val_all = [], []
+        for kind in self.sets:
+            Jk = ff[kind][1]                      # (n, n_in, n_var): [face, input, output]
+            for f, s, sgn, pos in self._jmaps[kind]:
+                blk = np.transpose(Jk[f, nv * s:nv * s + nv, :], (0, 2, 1))  # [face, out, in]
+                pos_all.append(pos)
+                val_all.append((sgn[:, None, None] * blk).ravel())
+        if diag is not None:
+            pos_all.append(self._diag_pos.ravel())
+            val_all.append((np.asarray(diag)[:, None, None] * np.eye(nv)[None]).ravel())
+        data = np.bincount(np.concatenate(pos_all), weights=np.concatenate(val_all),
+                           minlength=self._nnz)
+        A = sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
+        if return_residual:
+            return A, self._scatter({k: v[0] for k, v in ff.items()})
+        return A
+
+    def _geometry_inputs(self, fs, dS, dvS):
+        """Kernel geometry-input perturbation (n, 2 (ndim + 1)) of a face set."""
+        aux = np.where(fs.aux >= 0, fs.aux, fs.face)
+        sg = fs.sign[:, None]
+        return np.concatenate([sg * dS[fs.face], sg * dvS[fs.face, None], dS[aux],
+                               dvS[aux, None]], 1)
+
+    def geometric_derivatives(self, w, mach, alpha_deg, X, dX_list, dXd_list, Xd=None, *,
+                              circulation: float = 0.0):
+        """Directional derivatives of R along node displacements and node velocities.
+
+        Returns (dR_dX (n, k), dR_dXd (n, k)) for the k directions given (arrays shaped like
+        ``X``). Exact: the kernels give dF/d(S, vS, aux) and :meth:`geometry_derivative` the
+        exact change of (S, vS). The 2D far-field vortex is placed on the reference grid, so
+        it does not move with X.
+        """
+        w = np.asarray(w, dtype=float).reshape(self.n_cells, self.nv)
+        ff = self.face_fluxes(w, mach, alpha_deg, X, Xd, jac=True, circulation=circulation)
+        o = 4 * self.nv
+        outx, outv = [], []
+        for dX, dXd in zip(dX_list, dXd_list):
+            dS, dvS_x, dvS_v = self.geometry_derivative(X, Xd, dX, dXd)
+            for dgeom_S, dgeom_v, out in ((dS, dvS_x, outx),
+                                          (np.zeros_like(dS), dvS_v, outv)):
+                per = {}
+                for kind, fs in self.sets.items():
+                    g = self._geometry_inputs(fs, dgeom_S, dgeom_v)
+                    per[kind] = np.einsum("fk,fko->fo", g, ff[kind][1][:, o:, :])
+                out.append(self._scatter(per).ravel())
+        return np.stack(outx, 1), np.stack(outv, 1)
+
+    # ------------------------------------------------------------------ misc
+    def spectral_radius(self, w, X=None, Xd=None) -> np.ndarray:
+        """Sum over the faces of each cell of (|u.S - vS| + a|S|) (n_cells,), for local dt."""
+        w = np.asarray(w, dtype=float).reshape(self.n_cells, self.nv)
+        S, vS = self.geometry(X, Xd)
+        P = cons_to_prim(w, self.gamma)
+        a = np.sqrt(self.gamma * np.maximum(P[:, -1], 1e-12) / P[:, 0])
+        lam = np.zeros(self.n_cells)
+        for fs in self.sets.values():
+            for side in (fs.left, fs.right):
+                m = side >= 0
+                c = side[m]
+                Sf = S[fs.face[m]]
+                un = np.abs(np.einsum("fk,fk->f", P[c, 1:-1], Sf) - vS[fs.face[m]])
+                lam += np.bincount(c, weights=un + a[c] * np.linalg.norm(Sf, axis=1),
+                                   minlength=self.n_cells)
+        return lam
+
+    def uniform_state(self, mach, alpha_deg) -> np.ndarray:
+        """Free-stream conserved state in every cell (n_cells, n_var)."""
+        return np.tile(prim_to_cons(self.freestream_primitives(mach, alpha_deg), self.gamma),
+                       (self.n_cells, 1))
+
+
+class EulerFV(FiniteVolume):
+    """Second-order Roe / MUSCL finite-volume Euler operator on a 2D :class:`OGrid`.
 
     Parameters
     ----------
@@ -153,17 +415,12 @@ class EulerFV:
 
     def __init__(self, grid: OGrid, opts: SchemeOptions | None = None, parallel: int = 1):
         self.grid = grid
-        self.opts = opts or SchemeOptions()
-        self.gamma = self.opts.gamma
         self.ni, self.nj = grid.ni, grid.nj
         self.ncj = self.nj - 1
         self.n_cells = self.ni * self.ncj
-        self.n = 4 * self.n_cells
         self.X0 = grid.xy
-        self._parallel = parallel
+        self._init_core(opts, parallel)
         self._build_faces()
-        self._build_pattern()
-        self._kernels: dict = {}
 
     # ------------------------------------------------------------------ topology
     def cell(self, i, j):
@@ -204,62 +461,9 @@ class EulerFV:
                           neg, self.cell(i1, 0), jfid(i1, 0), neg)]
         parts["farfield"] = [(np.stack([neg, self.cell(i1, ncj - 1), neg, neg], 1),
                               self.cell(i1, ncj - 1), neg, jfid(i1, nj - 1), neg)]
-        for kind in FACE_KINDS:
-            cols = list(zip(*parts[kind]))
-            sets[kind] = FaceSet(kind, *(np.concatenate(c) for c in cols))
-        self.sets = sets
-        # scatter matrix: R = Sc @ F_all, +1 on the left cell, -1 on the right cell
-        rows, cols, vals = [], [], []
-        for fs in sets.values():
-            for side, sgn in ((fs.left, 1.0), (fs.right, -1.0)):
-                m = side >= 0
-                rows.append(side[m])
-                cols.append(fs.face[m])
-                vals.append(np.full(m.sum(), sgn))
-        self.scatter = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
-                                      np.concatenate(cols))), shape=(self.n_cells, self.n_faces))
-
-    def _build_pattern(self):
-        """Fixed CSR pattern of dR/dw and the map from kernel-Jacobian entries into it."""
-        self._jmaps = {}
-        keys = []
-        r4, c4 = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
-        for kind, fs in self.sets.items():
-            entries = []
-            for s in range(4):
-                for side, sgn in ((fs.left, 1.0), (fs.right, -1.0)):
-                    m = (fs.slots[:, s] >= 0) & (side >= 0)
-                    f = np.nonzero(m)[0]
-                    row = 4 * side[f][:, None, None] + r4[None]
-                    col = 4 * fs.slots[f, s][:, None, None] + c4[None]
-                    entries.append((f, s, sgn, row.ravel(), col.ravel()))
-                    keys.append(row.ravel().astype(np.int64) * self.n + col.ravel())
-            self._jmaps[kind] = entries
-        # diagonal blocks always present (pseudo-time term)
-        d = np.arange(self.n_cells)
-        rd = (4 * d[:, None, None] + r4[None]).ravel()
-        cd = (4 * d[:, None, None] + c4[None]).ravel()
-        keys.append(rd.astype(np.int64) * self.n + cd)
-        allkeys = np.concatenate(keys)
-        uniq, inv = np.unique(allkeys, return_inverse=True)
-        self._nnz = uniq.size
-        rows, cols = uniq // self.n, uniq % self.n
-        self._indptr = np.searchsorted(rows, np.arange(self.n + 1)).astype(np.int32)
-        self._indices = cols.astype(np.int32)
-        pos = iter(np.split(inv, np.cumsum([k.size for k in keys])[:-1]))
-        for kind in self.sets:
-            self._jmaps[kind] = [(f, s, sgn, next(pos)) for (f, s, sgn, _, _) in
-                                 self._jmaps[kind]]
-        self._diag_pos = next(pos).reshape(self.n_cells, 4, 4)
-
-    def _kernel(self, kind, order, jac):
-        key = (kind, order, jac)
-        if key not in self._kernels:
-            opts = SchemeOptions(*((self.opts.gamma, order) + self.opts.key()[2:]))
-            fF, fJ = face_kernel(kind, opts)
-            fs = self.sets[kind]
-            self._kernels[key] = _Mapped(fJ if jac else fF, fs.face.size, self._parallel)
-        return self._kernels[key]
+        for kind, lst in parts.items():
+            parts[kind] = [p + (np.ones(p[0].shape[0]),) for p in lst]
+        self._finish_topology(parts)
 
     # ------------------------------------------------------------------ geometry
     @staticmethod
@@ -292,108 +496,13 @@ class EulerFV:
         X = self.X0 if X is None else X
         return quad_areas(X[..., 0], X[..., 1]).T.ravel()
 
-    def volumes_derivative(self, X, dX) -> np.ndarray:
-        """Directional derivative of the cell areas along node displacement ``dX``."""
-        # the shoelace area is quadratic: dV = (V(X + dX) - V(X - dX)) / 2 exactly
-        return 0.5 * (self.volumes(X + dX) - self.volumes(X - dX))
+    def freestream_primitives(self, mach, alpha_deg):
+        return freestream(mach, alpha_deg, self.gamma)
 
-    # ------------------------------------------------------------------ kernels
-    def _inputs(self, fs: FaceSet, w, S, vS):
-        slots = np.where(fs.slots >= 0, fs.slots, 0)
-        aux = np.where(fs.aux >= 0, fs.aux, fs.face)
-        return np.concatenate([w[slots].reshape(-1, 16), S[fs.face], vS[fs.face, None],
-                               S[aux], vS[aux, None]], axis=1)
-
-    def face_fluxes(self, w, mach, alpha_deg, X=None, Xd=None, *, order=None, jac=False,
-                    circulation: float = 0.0, kinds=None):
-        """Per-kind face fluxes (and kernel Jacobians (n, 22, 4) if ``jac``), for ``kinds``
-        (default all)."""
-        order = order or self.opts.order
-        S, vS = self.geometry(X, Xd)
-        pinf = np.broadcast_to(freestream(mach, alpha_deg, self.gamma), (1, 4))
-        out = {}
-        for kind, fs in self.sets.items():
-            if kinds is not None and kind not in kinds:
-                continue
-            xin = self._inputs(fs, w, S, vS)
-            if kind == "farfield" and circulation:
-                pk = self.farfield_state(mach, alpha_deg, circulation)
-            else:
-                pk = np.repeat(pinf, fs.face.size, 0)
-            res = self._kernel(kind, order, jac)(xin, pk)
-            out[kind] = (res[0], res[1].reshape(-1, N_IN, 4)) if jac else (res[0], None)
-        return out
-
-    def _scatter(self, per_kind) -> np.ndarray:
-        F = np.empty((self.n_faces, 4))
-        for kind, fs in self.sets.items():
-            F[fs.face] = per_kind[kind]
-        return self.scatter @ F
-
-    def residual(self, w, mach, alpha_deg=0.0, X=None, Xd=None, *, order=None,
-                 circulation: float = 0.0):
-        """R (n_cells, 4): net flux out of each cell (far-field vortex of ``circulation``)."""
-        w = np.asarray(w, dtype=float).reshape(self.n_cells, 4)
-        ff = self.face_fluxes(w, mach, alpha_deg, X, Xd, order=order, circulation=circulation)
-        return self._scatter({k: v[0] for k, v in ff.items()})
-
-    def jacobian(self, w, mach, alpha_deg=0.0, X=None, Xd=None, *, order=None,
-                 diag=None, return_residual=False, circulation: float = 0.0):
-        """Exact dR/dw (n, n) CSR of the residual of ``order`` (limiter included), at fixed
-        far-field ``circulation``.
-
-        ``diag`` (n_cells,) optional: adds ``diag[c] * I4`` on the diagonal blocks
-        (pseudo-time term) without changing the pattern.
-        """
-        w = np.asarray(w, dtype=float).reshape(self.n_cells, 4)
-        ff = self.face_fluxes(w, mach, alpha_deg, X, Xd, order=order, jac=True,
-                              circulation=circulation)
-        pos_all, val_all = [], []
-        for kind in self.sets:
-            Jk = ff[kind][1]                      # (n, 22, 4): [face, input, output]
-            for f, s, sgn, pos in self._jmaps[kind]:
-                blk = np.transpose(Jk[f, 4 * s:4 * s + 4, :], (0, 2, 1))  # [face, out, in]
-                pos_all.append(pos)
-                val_all.append(sgn * blk.ravel())
-        if diag is not None:
-            pos_all.append(self._diag_pos.ravel())
-            val_all.append((np.asarray(diag)[:, None, None] * np.eye(4)[None]).ravel())
-        data = np.bincount(np.concatenate(pos_all), weights=np.concatenate(val_all),
-                           minlength=self._nnz)
-        A = sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
-        if return_residual:
-            return A, self._scatter({k: v[0] for k, v in ff.items()})
-        return A
-
-    def geometric_derivatives(self, w, mach, alpha_deg, X, dX_list, dXd_list, Xd=None, *,
-                              circulation: float = 0.0):
-        """Directional derivatives of R along node displacements and node velocities.
-
-        Returns (dR_dX (n, k), dR_dXd (n, k)) for the k directions given (arrays (ni, nj, 2)).
-        Exact: S is linear in X, vS bilinear in (X, Xd); the kernels give dF/d(S, vS, aux).
-        The far-field vortex is placed on the reference grid, so it does not move with X.
-        """
-        w = np.asarray(w, dtype=float).reshape(self.n_cells, 4)
-        ff = self.face_fluxes(w, mach, alpha_deg, X, Xd, jac=True, circulation=circulation)
-        S0, _ = self.geometry(X, Xd)
-        outx, outv = [], []
-        Xd0 = np.zeros_like(X) if Xd is None else Xd
-        for dX, dXd in zip(dX_list, dXd_list):
-            dS = self.face_vectors(dX, self.ncj)
-            vm = self.face_midvel(Xd0, self.ncj)
-            dvS_x = np.einsum("fk,fk->f", vm, dS)
-            dvS_v = np.einsum("fk,fk->f", self.face_midvel(dXd, self.ncj), S0)
-            for dgeom_S, dgeom_v, out in ((dS, dvS_x, outx),
-                                          (np.zeros_like(dS), dvS_v, outv)):
-                per = {}
-                for kind, fs in self.sets.items():
-                    Jk = ff[kind][1]
-                    aux = np.where(fs.aux >= 0, fs.aux, fs.face)
-                    g = np.concatenate([dgeom_S[fs.face], dgeom_v[fs.face, None],
-                                        dgeom_S[aux], dgeom_v[aux, None]], 1)
-                    per[kind] = np.einsum("fk,fko->fo", g, Jk[:, 16:, :])
-                out.append(self._scatter(per).ravel())
-        return np.stack(outx, 1), np.stack(outv, 1)
+    def _farfield_primitives(self, fs, mach, alpha_deg, circulation):
+        if circulation:
+            return self.farfield_state(mach, alpha_deg, circulation)
+        return super()._farfield_primitives(fs, mach, alpha_deg, circulation)
 
     # ------------------------------------------------------------------ forces
     def farfield_points(self) -> np.ndarray:
@@ -502,26 +611,3 @@ class EulerFV:
                        np.einsum("fo,fo->", wts[1], dFx) + dM_arm])
             DXd.append([np.einsum("fo,fo->", wts[0], dFv), np.einsum("fo,fo->", wts[1], dFv)])
         return C, np.array(DX).T, np.array(DXd).T
-
-    # ------------------------------------------------------------------ misc
-    def spectral_radius(self, w, X=None, Xd=None) -> np.ndarray:
-        """Sum over the faces of each cell of (|u.S - vS| + a|S|) (n_cells,), for local dt."""
-        w = np.asarray(w, dtype=float).reshape(self.n_cells, 4)
-        S, vS = self.geometry(X, Xd)
-        P = cons_to_prim(w, self.gamma)
-        a = np.sqrt(self.gamma * np.maximum(P[:, 3], 1e-12) / P[:, 0])
-        lam = np.zeros(self.n_cells)
-        for fs in self.sets.values():
-            for side in (fs.left, fs.right):
-                m = side >= 0
-                c = side[m]
-                Sf = S[fs.face[m]]
-                un = np.abs(P[c, 1] * Sf[:, 0] + P[c, 2] * Sf[:, 1] - vS[fs.face[m]])
-                lam += np.bincount(c, weights=un + a[c] * np.hypot(Sf[:, 0], Sf[:, 1]),
-                                   minlength=self.n_cells)
-        return lam
-
-    def uniform_state(self, mach, alpha_deg) -> np.ndarray:
-        """Free-stream conserved state in every cell (n_cells, 4)."""
-        return np.tile(prim_to_cons(freestream(mach, alpha_deg, self.gamma), self.gamma),
-                       (self.n_cells, 1))
