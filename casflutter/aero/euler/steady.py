@@ -87,8 +87,8 @@ def _max_change(fv, w, dw):
     P1 = cons_to_prim(w + dw, fv.gamma)
     with np.errstate(invalid="ignore", divide="ignore"):
         r = np.abs(P1[:, 0] - P0[:, 0]) / P0[:, 0]
-        p = np.abs(P1[:, 3] - P0[:, 3]) / P0[:, 3]
-    bad = ~np.isfinite(r) | ~np.isfinite(p) | (P1[:, 0] <= 0) | (P1[:, 3] <= 0)
+        p = np.abs(P1[:, -1] - P0[:, -1]) / P0[:, -1]
+    bad = ~np.isfinite(r) | ~np.isfinite(p) | (P1[:, 0] <= 0) | (P1[:, -1] <= 0)
     return np.inf if bad.any() else float(max(r.max(), p.max()))
 
 
