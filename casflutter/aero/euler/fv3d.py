@@ -32,9 +32,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from casflutter.aero.euler.flux import SchemeOptions
-from casflutter.aero.euler.fv import FiniteVolume
+from casflutter.aero.euler.fv import FaceSet, FiniteVolume
 from casflutter.aero.euler.wing_grid import StructuredGrid, _face_vectors
 
 __all__ = ["EulerFV3D", "WallForces", "freestream3d"]
@@ -329,11 +330,15 @@ class EulerFV3D(FiniteVolume):
         return (fb, J[self.body_mask]) if jac else fb
 
     def forces(self, w, mach, alpha_deg, X=None, Xd=None, pivot=(0.25, 0.0, 0.0)) -> WallForces:
-        """Total pressure force and moment on the body walls."""
+        """Total pressure force and moment on the body walls; ``pivot`` (x, y, z), or
+        (x, z) for a spanwise axis through that point (the 2D solvers' convention)."""
         X = self.X0 if X is None else X
+        pivot = np.asarray(pivot, dtype=float)
+        if pivot.size == 2:
+            pivot = np.array([pivot[0], 0.0, pivot[1]])
         fb = self.body_loads(w, mach, alpha_deg, X, Xd)
         r = X.reshape(-1, 3, order="F")[self.body_face_nodes()].mean(1)
-        arm = r - np.asarray(pivot, dtype=float)
+        arm = r - pivot
         force = fb.sum(0)
         moment = np.cross(arm, fb).sum(0)
         a = np.radians(alpha_deg)
@@ -343,3 +348,53 @@ class EulerFV3D(FiniteVolume):
         # nose up is a positive rotation about +y (x aft, y spanwise, z up)
         return WallForces(force=force, moment=moment, cl=float(force @ e_l / qS),
                           cd=float(force @ e_d / qS), cm=float(moment[1] / qS))
+
+    # ------------------------------------------------------------------ generalised forces
+    def _body_set(self) -> FaceSet:
+        fs, m = self.sets["wall"], self.body_mask
+        return FaceSet("wall", fs.slots[m], fs.left[m], fs.right[m], fs.face[m], fs.aux[m],
+                       fs.sign[m])
+
+    def face_mode_values(self, directions) -> np.ndarray:
+        """Node direction fields (each shaped like ``X0``) averaged over the four nodes of
+        every body face: (n_q, n_body, 3)."""
+        nodes = self.body_face_nodes()
+        return np.stack([np.asarray(D).reshape(-1, 3, order="F")[nodes].mean(1)
+                         for D in directions])
+
+    def generalised_forces(self, w, mach, alpha_deg, X, Xd, phi_faces) -> np.ndarray:
+        """``g_k = sum_body f_b . phi_k(face)`` (n_q,) for face mode values ``phi_faces``
+        (from :meth:`face_mode_values`): the virtual work of the wall pressure forces."""
+        fb = self.body_loads(w, mach, alpha_deg, X, Xd)
+        return np.einsum("kfo,fo->k", phi_faces, fb)
+
+    def generalised_force_derivatives(self, w, mach, alpha_deg, X, phi_faces, dX_list,
+                                      dXd_list):
+        """Linearisation of :meth:`generalised_forces` (the mode values held fixed: the
+        motion is linear in q). Returns ``C`` (n_q, n) CSR d/dw, ``DX`` (n_q, k) along node
+        displacements, ``DXd`` (n_q, k) along node velocities."""
+        nv = self.nv
+        _, J = self.body_loads(w, mach, alpha_deg, X, None, jac=True)
+        Jm = -J[:, :, 1:4]                                 # d f_b / d kernel input
+        body = self._body_set()
+        n_q = phi_faces.shape[0]
+        rows, cols, vals = [], [], []
+        for s in (2, 3):
+            blk = np.einsum("kfo,fio->kfi", phi_faces, Jm[:, nv * s:nv * s + nv, :])
+            c = nv * body.slots[:, s][:, None] + np.arange(nv)[None, :]
+            rows.append(np.repeat(np.arange(n_q), c.size))
+            cols.append(np.tile(c.ravel(), n_q))
+            vals.append(blk.ravel())
+        C = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                  np.concatenate(cols))), shape=(n_q, self.n))
+        o = 4 * nv
+        DX, DXd = [], []
+        for dX, dXd in zip(dX_list, dXd_list):
+            dS, dvS_x, dvS_v = self.geometry_derivative(X, None, dX, dXd)
+            gx = self._geometry_inputs(body, dS, dvS_x)
+            gv = self._geometry_inputs(body, np.zeros_like(dS), dvS_v)
+            DX.append(np.einsum("kfo,fo->k", phi_faces, np.einsum("fi,fio->fo", gx,
+                                                                  Jm[:, o:, :])))
+            DXd.append(np.einsum("kfo,fo->k", phi_faces, np.einsum("fi,fio->fo", gv,
+                                                                   Jm[:, o:, :])))
+        return C, np.array(DX).T, np.array(DXd).T

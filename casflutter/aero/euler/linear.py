@@ -30,7 +30,7 @@ import scipy.sparse as sp
 from casflutter.aero.euler.fv import EulerFV
 from casflutter.aero.euler.motion import PitchPlungeMotion
 
-__all__ = ["LinearisedEuler", "linearise"]
+__all__ = ["LinearisedEuler", "fluid_operators", "linearise"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,27 @@ class LinearisedEuler:
     A_ff_approx: sp.csc_matrix | None = None
 
 
+def fluid_operators(fv, w0, mach: float, alpha_deg: float, X, Xq, Sq, *,
+                    circulation: float = 0.0, approx: bool = False):
+    """``(A_ff, A_ff_approx or None, B0, B1)`` of the module docstring for any
+    :class:`~casflutter.aero.euler.fv.FiniteVolume` (2D or 3D): node directions ``Xq``
+    (dX/dq_k, shaped like ``X``), ``Sq`` (n_q, n_if) scaling the interface to q."""
+    w0 = np.asarray(w0, dtype=float).reshape(fv.n_cells, fv.nv)
+    vinv = 1.0 / np.repeat(fv.volumes(X), fv.nv)
+    Rw = fv.jacobian(w0, mach, alpha_deg, X, circulation=circulation)
+    A = -(0.5 / mach) * sp.diags(vinv) @ Rw
+    A1 = None
+    if approx:
+        A1 = sp.csc_matrix(-(0.5 / mach) * sp.diags(vinv) @ fv.jacobian(
+            w0, mach, alpha_deg, X, order=1, circulation=circulation))
+    dRx, dRv = fv.geometric_derivatives(w0, mach, alpha_deg, X, Xq, Xq,
+                                        circulation=circulation)
+    dV = np.stack([(w0 * fv.volumes_derivative(X, d)[:, None]).ravel() for d in Xq], 1)
+    B0 = -(0.5 / mach) * vinv[:, None] * dRx @ Sq
+    B1 = -vinv[:, None] * (dRv + dV) @ Sq
+    return sp.csc_matrix(A), A1, B0, B1
+
+
 def linearise(fv: EulerFV, w0, mach: float, alpha_deg: float, motion: PitchPlungeMotion,
               q0=(0.0, 0.0), semichord: float = 1.0, circulation: float = 0.0,
               approx: bool = False) -> LinearisedEuler:
@@ -64,20 +85,10 @@ def linearise(fv: EulerFV, w0, mach: float, alpha_deg: float, motion: PitchPlung
     Sq = np.diag([1.0 / (2.0 * b), 1.0])
     G = np.diag([4.0 / (mach**2 * b), 8.0 / mach**2])
     w0 = np.asarray(w0, dtype=float).reshape(fv.n_cells, 4)
-    vinv = 1.0 / np.repeat(fv.volumes(X), 4)
-    Rw = fv.jacobian(w0, mach, alpha_deg, X, circulation=circulation)
-    A = -(0.5 / mach) * sp.diags(vinv) @ Rw
-    A1 = None
-    if approx:
-        A1 = sp.csc_matrix(-(0.5 / mach) * sp.diags(vinv) @ fv.jacobian(
-            w0, mach, alpha_deg, X, order=1, circulation=circulation))
-    dRx, dRv = fv.geometric_derivatives(w0, mach, alpha_deg, X, Xq, Xq,
-                                        circulation=circulation)
-    dV = np.stack([(w0 * fv.volumes_derivative(X, d)[:, None]).ravel() for d in Xq], 1)
-    B0 = -(0.5 / mach) * vinv[:, None] * dRx @ Sq
-    B1 = -vinv[:, None] * (dRv + dV) @ Sq
+    A, A1, B0, B1 = fluid_operators(fv, w0, mach, alpha_deg, X, Xq, Sq,
+                                    circulation=circulation, approx=approx)
     Cw, DX, DXd = fv.force_derivatives(w0, mach, alpha_deg, X, motion.pivot(q0), motion.e_h,
                                        Xq, Xq, [motion.e_h, np.zeros(2)])
-    return LinearisedEuler(A_ff=sp.csc_matrix(A), B0=B0, B1=B1, C=sp.csr_matrix(G @ Cw),
+    return LinearisedEuler(A_ff=A, B0=B0, B1=B1, C=sp.csr_matrix(G @ Cw),
                            D0=G @ DX @ Sq, D1=2.0 * mach * G @ DXd @ Sq, semichord=b,
                            mach=mach, A_ff_approx=A1)
