@@ -39,6 +39,27 @@ def build_structural(spec):
     raise CaseError(f"structure: unsupported model {type(spec).__name__}")
 
 
+def _wing_planform_args(spec, structural) -> dict:
+    from casflutter.aero.euler.wing_grid import read_section
+
+    section = spec.section if spec.section_file is None else read_section(spec.section_file)
+    return dict(section=section, taper=spec.taper, sweep_le_deg=spec.sweep_deg,
+                dihedral_deg=spec.dihedral_deg, twist_root_deg=spec.twist_root_deg,
+                twist_tip_deg=spec.twist_tip_deg)
+
+
+def wing_grid_of(spec, structural):
+    """The 3D Euler wing grid of an ``euler3d`` case section (built and checked for folded
+    cells; no flow solve)."""
+    from casflutter.aero.euler.wing_grid import WingPlanform, make_wing_grid
+
+    args = _wing_planform_args(spec, structural)
+    section = args.pop("section")
+    plan = WingPlanform(semi_span=structural.semispan / structural.chord,
+                        twist_axis=structural.x_elastic_axis / structural.chord, **args)
+    return make_wing_grid(plan, section, spec.level, farfield_chords=spec.farfield_chords)
+
+
 def build_aero(spec, structural):
     """Aerodynamic model for a structural model from the case's aero section."""
     if spec.model == "strip":
@@ -58,6 +79,17 @@ def build_aero(spec, structural):
                          alpha_deg=spec.alpha_deg, farfield_chords=spec.farfield_chords,
                          farfield_vortex=spec.farfield_vortex, backend=spec.backend,
                          cache_dir=None if spec.cache_dir is None else str(spec.cache_dir))
+    if spec.model == "euler3d":
+        if not isinstance(structural, BeamModel):
+            raise CaseError("aero.model: euler3d needs a beam structure (a wing planform)")
+        from casflutter.aero.euler.wing import EulerWing
+
+        return EulerWing(structural.semispan, structural.chord,
+                         structural.x_elastic_axis / structural.chord, level=spec.level,
+                         alpha_deg=spec.alpha_deg, farfield_chords=spec.farfield_chords,
+                         backend=spec.backend,
+                         cache_dir=None if spec.cache_dir is None else str(spec.cache_dir),
+                         **_wing_planform_args(spec, structural))
     if spec.model == "dlm":
         if not isinstance(structural, BeamModel):
             raise CaseError("aero.model: dlm needs a beam structure (a wing planform)")
@@ -143,7 +175,7 @@ def matching_note(model: Model, parameter: str, values) -> str:
     """A note when the sweep is not Mach-matched: the aerodynamics are frozen at the case
     Mach while the speed of the sweep varies (empty when matched or Mach-independent)."""
     spec = model.case.aero
-    uses_mach = (spec.model == "euler" or getattr(spec, "compressibility", "none") != "none"
+    uses_mach = (spec.model in ("euler", "euler3d") or getattr(spec, "compressibility", "none") != "none"
                  or (spec.model == "dlm" and model.flight.mach > 0))
     if not uses_mach or parameter not in ("speed", "dynamic_pressure"):
         return ""

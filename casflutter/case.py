@@ -51,6 +51,7 @@ __all__ = [
     "TypicalSectionSpec",
     "SectionSpec",
     "StripSpec",
+    "Euler3DSpec",
     "EulerSpec",
     "DlmSpec",
     "FlightSpec",
@@ -625,7 +626,7 @@ def _read_structure(mapping, path, ctx):
 # Aero
 # ---------------------------------------------------------------------------------------
 
-AERO_MODELS = ("strip", "euler", "dlm")
+AERO_MODELS = ("strip", "euler", "euler3d", "dlm")
 
 #: linear-solver backends of the Euler model (casflutter.aero.euler._backends.SparseLU;
 #: "pardiso" falls back to SuperLU where pypardiso is not installed; "krylov" is FGMRES on the
@@ -739,6 +740,52 @@ class EulerSpec(_Spec):
 
 
 @_spec
+class Euler3DSpec(_Spec):
+    """Finite-volume Euler half wing on an O-H grid (root on a symmetry plane), planform
+    from the beam (semispan, root chord, elastic axis) and the fields below."""
+
+    model: ClassVar[str] = "euler3d"
+
+    section: str = declare("str", default="parabolic4",
+                           desc="section name: " + AIRFOIL_NAMES + " (ignored with "
+                                "section_file)")
+    section_file: Path | None = declare("path", default=None,
+                                        desc="tabulated section coordinates, one 'x z' pair "
+                                             "per line around the section (relative to the "
+                                             "case file)")
+    level: str = declare("choice", default="coarse", choices=("tiny", "coarse", "medium"),
+                         desc="wing grid level (tiny ~5k, coarse ~41k, medium ~330k cells)")
+    alpha_deg: float = declare("float", default=0.0, ge=-20, le=20, units="deg",
+                               desc="mean angle of attack")
+    farfield_chords: float = declare("float", default=20.0, ge=20, le=200,
+                                     units="root chords", desc="far-field distance")
+    taper: float = declare("float", default=1.0, gt=0, le=1, units="-",
+                           desc="tip chord / root chord (root chord = structure chord)")
+    sweep_deg: float = declare("float", default=0.0, ge=-60, le=60, units="deg",
+                               desc="leading-edge sweep")
+    dihedral_deg: float = declare("float", default=0.0, ge=-30, le=30, units="deg",
+                                  desc="dihedral")
+    twist_root_deg: float = declare("float", default=0.0, ge=-20, le=20, units="deg",
+                                    desc="root twist (nose up, about the elastic axis)")
+    twist_tip_deg: float = declare("float", default=0.0, ge=-20, le=20, units="deg",
+                                   desc="tip twist (linear in span)")
+    backend: str = declare("choice", default="krylov", choices=EULER_BACKENDS,
+                           desc="linear-solver backend (krylov: FGMRES with block ILU(0), "
+                                "no factorisation)")
+    cache_dir: Path | None = declare("path", default=None,
+                                     desc="cache folder (relative to the case file)")
+
+    @classmethod
+    def _read_nested(cls, mapping, values, path, ctx):
+        if values["section_file"] is None:
+            problem = airfoil_problem(values["section"])
+            if problem:
+                ctx.fail(_join(path, "section"), problem)
+        elif not Path(values["section_file"]).is_file():
+            ctx.fail(_join(path, "section_file"), f"no such file: {values['section_file']}")
+
+
+@_spec
 class DlmSpec(_Spec):
     """Doublet-lattice lifting surface (PanelAero) on the strip interface points, in state
     space by a Roger rational-function fit (``pip install "casflutter[dlm]"``)."""
@@ -776,7 +823,8 @@ class DlmSpec(_Spec):
             ctx.fail(_join(path, "constrain_k"), "is available with rfa: roger only")
 
 
-_AERO_CLASSES = {"strip": StripSpec, "euler": EulerSpec, "dlm": DlmSpec}
+_AERO_CLASSES = {"strip": StripSpec, "euler": EulerSpec, "euler3d": Euler3DSpec,
+                 "dlm": DlmSpec}
 
 
 def _read_aero(mapping, path, ctx):
@@ -1128,7 +1176,8 @@ class Case(_Spec):
     name: str = declare("str", desc="case name")
     description: str = declare("str", default="", desc="free text")
     structure: BeamSpec | TypicalSectionSpec = nested("structural model", required=True)
-    aero: StripSpec | EulerSpec | DlmSpec = nested("aerodynamic model", required=True)
+    aero: StripSpec | EulerSpec | Euler3DSpec | DlmSpec = nested("aerodynamic model",
+                                                               required=True)
     flight: FlightSpec = nested("flight condition and sweep", required=True)
     uncertain: tuple[UncertainSpec, ...] = dataclasses.field(
         default=(), metadata={"nested": True, "desc": "uncertain structural parameters"})
@@ -1218,6 +1267,15 @@ def _check_models(structure, aero, flight, ctx):
         if not lo < mach < hi:
             ctx.fail("flight.mach", f"must be within ({lo:g}, {hi:g}) for aero.model euler, "
                                     f"got {mach:g}")
+    elif isinstance(aero, Euler3DSpec):
+        if not isinstance(structure, BeamSpec):
+            ctx.fail("aero.model", "euler3d needs a beam structure (a wing planform)")
+        if flight.mach is None and flight.altitude_km is None:
+            ctx.fail("flight.mach", "is required with aero.model euler3d and speed+density "
+                                    "(the steady state is computed at that Mach)")
+        if not 0 < mach < 1:
+            ctx.fail("flight.mach", f"must be within (0, 1) for aero.model euler3d (the "
+                                    f"far-field condition is subsonic), got {mach:g}")
     elif isinstance(aero, StripSpec):
         # compressibility 'none' at Mach > 0.3 is accepted: the user asked for
         # incompressible strip theory, which is a (conservative) modelling choice
@@ -1401,7 +1459,8 @@ _SCHEMA_SECTIONS = (
     ("structure.springs.<name>", "SpringSpec"),
     ("structure (model: typical_section)", "TypicalSectionSpec"),
     ("aero (model: strip)", "StripSpec"), ("aero.section", "SectionSpec"),
-    ("aero (model: euler)", "EulerSpec"), ("aero (model: dlm)", "DlmSpec"),
+    ("aero (model: euler)", "EulerSpec"), ("aero (model: euler3d)", "Euler3DSpec"),
+    ("aero (model: dlm)", "DlmSpec"),
     ("flight", "FlightSpec"), ("flight.sweep", "SweepSpec"),
     ("uncertain[i]", "UncertainSpec"), ("analyses", "AnalysesSpec"),
     ("analyses.track", "TrackSpec"), ("analyses.flutter", "FlutterSpec"),

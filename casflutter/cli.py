@@ -155,6 +155,13 @@ def cmd_check(args):
         aero_text = (f"doublet lattice, {aero.chordwise} x {aero.spanwise} panels, "
                      f"{aero.rfa} fit with {aero.lags} lags over {aero.frequencies} reduced "
                      f"frequencies (Q(k) not built)")
+    elif aero.model == "euler3d":
+        from casflutter.api import wing_grid_of
+
+        grid = wing_grid_of(aero, structural)  # cheap: parses the section, checks folds
+        aero_text = (f"euler3d, {grid.section} section on the {aero.level} grid "
+                     f"({grid.n_cells} cells, smallest volume {grid.cell_volumes().min():.3g} "
+                     f"root chords^3), backend {aero.backend} (steady state not built)")
     else:
         aero_text = (f"euler, {aero.airfoil} on the {aero.level} grid, backend {aero.backend} "
                      "(grid and steady state not built)")
@@ -190,8 +197,9 @@ def cmd_steady(args):
     from casflutter.api import steady_case
 
     case = _check_output_dir(args.case, args.out)
-    if case.aero.model != "euler":
-        raise CaseError(f"{case.source_path}: aero.model: steady is for CFD models (euler); "
+    if case.aero.model not in ("euler", "euler3d"):
+        raise CaseError(f"{case.source_path}: aero.model: steady is for CFD models (euler, "
+                        f"euler3d); "
                         f"this case uses {case.aero.model!r}, which has no steady flow solve")
     steady = steady_case(case)
     info = steady.info
@@ -199,7 +207,7 @@ def cmd_steady(args):
     history = steady.residual_history
     print(f"{case.name}: steady solve {state} at Mach {steady.mach:g}"
           + (f", |R|/|R0| = {history[-1] / history[0]:.1e}" if len(history) > 1 else ""))
-    for key in ("cl", "cd", "cm_ea", "circulation", "n_steps", "wall_time", "grid"):
+    for key in ("cl", "cd", "cm_ea", "circulation", "n_steps", "cells", "wall_time", "grid"):
         if key in info and not (key == "circulation" and info[key] == 0.0):
             print(f"  {key:>10s} = {info[key]}")
     out = _out_path(case, args.out)

@@ -151,7 +151,7 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
                  max_change: float = 0.3, growth_reject: float = 10.0, pivot=(0.25, 0.0),
                  backend: str = "auto", callback=None, on_failure: str = "return",
                  r0: float | None = None, vortex: bool = False,
-                 max_backtracks: int = 0) -> SteadyResult:
+                 max_backtracks: int = 0, preconditioner: str = "lu1") -> SteadyResult:
     """Converge the steady residual of ``fv`` to ``|R| / |R0| <= rtol``.
 
     Parameters
@@ -183,7 +183,17 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
     vortex : bool
         Point-vortex far-field correction, its circulation solved with the flow (the
         residual norm then includes the circulation equation).
+    preconditioner : str
+        With ``backend="krylov"``: "lu1" (the LU of the first-order Jacobian, kept across
+        Newton steps; the first-order phase factors its matrix directly) or "ilu0" (every
+        step, both phases, FGMRES preconditioned by the block ILU(0) of the matrix it
+        solves: no factorisation at all, the 3D choice -- measured on the tiny wing grid,
+        ~60 iterations at any CFL, against a direct LU 6x slower per step).
     """
+    if preconditioner not in ("lu1", "ilu0"):
+        raise ValueError(f"preconditioner must be 'lu1' or 'ilu0', got {preconditioner!r}")
+    ilu_steps = backend == "krylov" and preconditioner == "ilu0"
+    ilu_iterations = 0
     t_start = time.perf_counter()
     w = fv.uniform_state(mach, alpha_deg) if w0 is None else np.array(w0, dtype=float)
     gam = fv.lift_force(w, mach, alpha_deg, X, gradient=False) / mach if vortex else 0.0
@@ -220,7 +230,9 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
             r_gam = fv.circulation_derivative(w, mach, alpha_deg, gam, X, order=order)
             dlift = fv.lift_force(w, mach, alpha_deg, X)[1]
         t1 = time.perf_counter()
-        if backend == "krylov" and exact:
+        if ilu_steps:
+            lu = sparse_lu(A, "krylov", rtol=_NewtonKrylov.rtol)
+        elif backend == "krylov" and exact:
             lu = newton_krylov.operator(A, lambda: fv.jacobian(
                 w, mach, alpha_deg, X, order=1, diag=lam / cfl, circulation=gam))
         else:
@@ -235,6 +247,10 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
             c = dlift / mach
             dgam = (c @ y[:, 0] - g) / (1.0 + c @ y[:, 1])
             dw = (y[:, 0] - dgam * y[:, 1]).reshape(w.shape)
+        elif ilu_steps:
+            dgam = 0.0
+            dw = lu.solve(-R.ravel()).reshape(w.shape)
+            ilu_iterations += lu.iterations
         else:
             dgam = 0.0
             dw = newton_krylov.solve(lu, -R.ravel()).reshape(w.shape)
@@ -295,7 +311,9 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
         if rn <= rtol * r0:
             status, message = 0, "converged"
     tim["backtracks"] = n_back
-    if backend == "krylov":
+    if ilu_steps:
+        tim.update(krylov_iterations=ilu_iterations, preconditioner_builds=step + n_rej)
+    elif backend == "krylov":
         tim.update(krylov_iterations=newton_krylov.iterations,
                    preconditioner_builds=newton_krylov.builds)
     f = fv.forces(w, mach, alpha_deg, X, pivot=pivot)

@@ -65,7 +65,8 @@ class EulerWing:
         Free-stream angle to the grid x axis.
     backend : str
         Linear solver of the steady Newton steps and the resolvent ("auto": sparse direct;
-        "krylov": FGMRES preconditioned by the first-order Jacobian's LU).
+        "krylov": FGMRES preconditioned by block ILU(0), no factorisation -- the choice
+        beyond the tiny grid, where a direct LU of the 3D Jacobian costs minutes).
     cache_dir : path, optional
         Steady states (npz keyed by a hash of grid, flow and scheme).
     """
@@ -158,6 +159,7 @@ class EulerWing:
                                                   mach, self.alpha_deg, X)))
             res = solve_steady(fv, mach, self.alpha_deg, X, w0=w0, r0=r0, rtol=rtol,
                                maxiter=maxiter, backend=self.backend,
+                               preconditioner="ilu0" if self.backend == "krylov" else "lu1",
                                pivot=(0.25, 0.0))
             steps.append(res.n_steps)
             if not res.success:
@@ -205,8 +207,9 @@ class EulerWing:
         Xq = self.motion.directions(q0)
         Sq = np.diag(self._sq)
         w0 = np.asarray(steady.w0, dtype=float).reshape(self.fv.n_cells, self.fv.nv)
-        A, A1, B0, B1 = fluid_operators(self.fv, w0, mach, self.alpha_deg, X, Xq, Sq,
-                                        approx=self.backend == "krylov")
+        # no first-order approximation: in 3D its LU is the expensive part, and without one
+        # the Krylov resolvent preconditions by ILU(0) of the exact shifted operator
+        A, A1, B0, B1 = fluid_operators(self.fv, w0, mach, self.alpha_deg, X, Xq, Sq)
         C, DX, DXd = self.fv.generalised_force_derivatives(w0, mach, self.alpha_deg, X,
                                                            self._phi_faces, Xq, Xq)
         G = sp.diags(self._G(mach))
