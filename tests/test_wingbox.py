@@ -1,0 +1,254 @@
+"""Wing-box beam: section properties, frequencies, sweep, transfer and derivatives."""
+
+from math import cos, radians, sin
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from casflutter.aero.base import Interface, InterfaceDof
+from casflutter.structure.modes import ModeMap, normal_modes
+from casflutter.structure.wingbox import LumpedMass, DistributedMass, WingboxBeam, box_section
+
+#: a uniform unswept box: 4 m chord, spars at 20 / 60 % (1.6 m wide), 0.4 m deep
+UNIFORM = dict(semispan=12.0, root_chord=4.0, taper=1.0, sweep_deg=0.0, elastic_axis=0.4,
+               front_spar=0.2, rear_spar=0.6, front_height=0.1, rear_height=0.1,
+               skin_thickness=0.006, spar_thickness=0.01, rho=2700.0, E=70e9, G=27e9)
+
+
+def families(beam, n):
+    """Lowest n frequencies (rad/s) of each DOF family of an uncoupled beam."""
+    K, M = beam.structure().matrices()
+    out = {}
+    for name, local in (("flap", (0, 1)), ("chord", (2, 3)), ("torsion", (4,))):
+        sel = np.zeros(beam.ndof, bool)
+        for j in local:
+            sel[j::5] = True
+        out[name] = np.sqrt(sla.eigh(K[np.ix_(sel, sel)], M[np.ix_(sel, sel)],
+                                     eigvals_only=True, subset_by_index=[0, n - 1]))
+    return out
+
+
+def test_rectangular_box_matches_hand_formulas():
+    W, H, ts, tw = 1.6, 0.4, 0.006, 0.01
+    box = box_section(-0.8, 0.8, H, H, ts, tw)
+    assert box.area == pytest.approx(2 * W * ts + 2 * H * tw, rel=1e-14)
+    assert box.centroid == pytest.approx(0.0, abs=1e-15)
+    assert box.I_flap == pytest.approx(W * ts * H**2 / 2 + tw * H**3 / 6, rel=1e-13)
+    assert box.I_chord == pytest.approx(ts * W**3 / 6 + tw * H * W**2 / 2, rel=1e-13)
+    assert box.J == pytest.approx(4 * (W * H) ** 2 / (2 * H / tw + 2 * W / ts), rel=1e-13)
+    assert box.polar == pytest.approx(box.I_flap + box.I_chord, rel=1e-13)
+    # moving the reference point moves the centroid and the polar moment (parallel axes),
+    # not I_chord or J
+    moved = box_section(-0.3, 1.3, H, H, ts, tw)
+    assert moved.centroid == pytest.approx(0.5, rel=1e-13)
+    assert moved.I_chord == pytest.approx(box.I_chord, rel=1e-12)
+    assert moved.polar == pytest.approx(box.polar + box.area * 0.25, rel=1e-12)
+
+
+def test_trapezoidal_box_centroid_and_bredt():
+    # unequal spars: centroid toward the deeper (front) spar; J by Bredt-Batho by hand
+    hf, hr, nf, nr, ts, tw = 0.5, 0.3, 0.0, 2.0, 0.004, 0.008
+    box = box_section(nf, nr, hf, hr, ts, tw)
+    skin = np.hypot(2.0, 0.1)
+    area = tw * (hf + hr) + 2 * ts * skin
+    assert box.area == pytest.approx(area, rel=1e-14)
+    assert box.centroid == pytest.approx((tw * hr * 2.0 + 2 * ts * skin * 1.0) / area)
+    assert box.centroid < 1.0
+    enclosed = 2.0 * (hf + hr) / 2
+    assert box.J == pytest.approx(4 * enclosed**2 / ((hf + hr) / tw + 2 * skin / ts))
+
+
+def test_uniform_wingbox_matches_cantilever_and_torsion_closed_forms():
+    beam = WingboxBeam(**UNIFORM, elements=40)
+    box = beam.section(0.0)
+    L = beam.axis_length
+    m = UNIFORM["rho"] * box.area
+    f = families(beam, 3)
+    beta = np.array([1.8751040687, 4.6940911330, 7.8547574382])
+    flap = beta**2 * np.sqrt(UNIFORM["E"] * box.I_flap / (m * L**4))
+    chord = beta**2 * np.sqrt(UNIFORM["E"] * box.I_chord / (m * L**4))
+    torsion = (2 * np.arange(1, 4) - 1) * np.pi / (2 * L) * np.sqrt(
+        UNIFORM["G"] * box.J / (UNIFORM["rho"] * box.polar))
+    np.testing.assert_allclose(f["flap"], flap, rtol=2e-6)
+    np.testing.assert_allclose(f["chord"], chord, rtol=2e-6)
+    # linear torsion elements converge from above at O(h^2): 40 elements, 3rd mode 0.35 %
+    np.testing.assert_allclose(f["torsion"], torsion, rtol=4e-3)
+    assert np.all(f["torsion"] >= torsion)
+    # the box's CG is on the elastic axis: K and M decouple, the full spectrum is the union
+    full = normal_modes(beam.structure(), None, 6).omega      # refined eigenpairs
+    union = np.sort(np.concatenate(list(f.values())))[:6]
+    np.testing.assert_allclose(full, union, rtol=1e-6)     # eigh on the blocks: ~1e-7
+
+
+def test_swept_beam_has_the_frequencies_of_the_unswept_beam_along_its_axis():
+    sweep = 30.0
+    lam = cos(radians(sweep))
+    swept = WingboxBeam(**{**UNIFORM, "sweep_deg": sweep}, elements=16,
+                        masses=(LumpedMass("engine", 3000.0, 4.0, -1.5, -1.0, 400.0, 200, 300),))
+    # the same normal sections: the normal cut is the streamwise one with chordwise
+    # lengths x cos L, so the unswept twin has chord c cos L and height fractions / cos L
+    twin = WingboxBeam(**{**UNIFORM, "semispan": UNIFORM["semispan"] / lam,
+                          "root_chord": UNIFORM["root_chord"] * lam,
+                          "front_height": UNIFORM["front_height"] / lam,
+                          "rear_height": UNIFORM["rear_height"] / lam}, elements=16)
+    assert swept.axis_length == pytest.approx(twin.axis_length, rel=1e-14)
+    K1, M1 = swept.structure().matrices()
+    K2, M2 = twin.structure().matrices()
+    np.testing.assert_allclose(K1, K2, rtol=1e-12, atol=1e-9 * np.abs(K2).max())
+    # without lumped masses the mass matrices agree too
+    bare = WingboxBeam(**{**UNIFORM, "sweep_deg": sweep}, elements=16)
+    _, M0 = bare.structure().matrices()
+    np.testing.assert_allclose(M0, M2, rtol=1e-12, atol=1e-12 * np.abs(M2).max())
+    f0 = sla.eigh(K1, M0, eigvals_only=True, subset_by_index=[0, 7])
+    f2 = sla.eigh(K2, M2, eigvals_only=True, subset_by_index=[0, 7])
+    np.testing.assert_allclose(f0, f2, rtol=1e-10)
+
+
+def test_streamwise_transfer_is_a_small_rigid_rotation():
+    from scipy.spatial.transform import Rotation
+
+    beam = WingboxBeam(**{**UNIFORM, "sweep_deg": 28.0, "taper": 0.4}, elements=10)
+    L = radians(beam.axis_sweep_deg)
+    e_s, e_n = np.array([sin(L), cos(L), 0.0]), np.array([cos(L), -sin(L), 0.0])
+    y0 = 7.3
+    u = np.random.default_rng(1).normal(size=beam.ndof) * 1e-7
+    w, slope, theta = (float((beam.point_matrix([y0], q) @ u)[0])
+                       for q in ("heave", "slope", "twist"))
+    # the section turned as a rigid body by the finite rotation of vector w' e_n + theta e_s
+    # (flap slope about the in-plane normal, twist about the axis), translated by w
+    rotation = Rotation.from_rotvec(slope * e_n + theta * e_s)
+    x_ea = beam.x_elastic_axis(y0)
+    for x in (0.0, 0.7, 2.5):
+        arm = np.array([x - x_ea, 0.0, 0.0])                 # streamwise, in the wing plane
+        dz_rigid = w + (rotation.apply(arm) - arm)[2]
+        iface = Interface((InterfaceDof("heave", y0, x),))
+        dz = float((beam.transfer(iface) @ u)[0])
+        assert dz == pytest.approx(dz_rigid, rel=1e-6, abs=1e-6 * abs(w))
+    # the streamwise pitch is the nose-up rotation about +y, theta cos L - w' sin L
+    pitch = float((beam.transfer(Interface((InterfaceDof("pitch", y0, 1.0),))) @ u)[0])
+    assert pitch == pytest.approx(rotation.as_rotvec()[1], rel=1e-12)
+    assert pitch == pytest.approx(theta * cos(L) - slope * sin(L), rel=1e-12)
+    # aft sweep: an upward bending slope alone pitches the streamwise section nose down
+    bend = np.zeros(beam.ndof)
+    bend[1::5] = 1e-3
+    assert float((beam.point_matrix([y0], "pitch") @ bend)[0]) < 0
+
+
+def test_point_matrix_interpolates_hermite_exactly():
+    beam = WingboxBeam(**{**UNIFORM, "sweep_deg": 25.0}, elements=6)
+    lam = cos(radians(beam.axis_sweep_deg))
+    s_nodes = beam.nodes[1:] / lam
+    # w(s) = s^3 on the nodes (value and slope) is reproduced between them by the cubics
+    u = np.zeros(beam.ndof)
+    u[0::5], u[1::5] = s_nodes**3, 3 * s_nodes**2
+    y = np.linspace(0.0, beam.semispan, 37)
+    np.testing.assert_allclose(beam.point_matrix(y, "heave") @ u, (y / lam) ** 3,
+                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(beam.point_matrix(y, "slope") @ u, 3 * (y / lam) ** 2,
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_scaling_identities_when_only_the_box_carries_mass():
+    beam = WingboxBeam(**{**UNIFORM, "sweep_deg": 27.0, "taper": 0.3, "wall_taper": 0.5,
+                          "front_height": 0.12, "rear_height": 0.08,
+                          "elastic_axis": 0.35}, elements=12)
+    s = beam.structure()
+    base = normal_modes(s, None, 6).omega
+    scaled = normal_modes(s, s.pack({"E": 1.21 * 70e9, "G": 1.21 * 27e9}), 6).omega
+    np.testing.assert_allclose(scaled, 1.1 * base, rtol=1e-10)
+    heavy = normal_modes(s, s.pack({"rho": 4 * 2700.0}), 6).omega
+    np.testing.assert_allclose(heavy, 0.5 * base, rtol=1e-10)
+    # with a non-structural mass the density scaling breaks
+    fuel = WingboxBeam(**{**UNIFORM, "sweep_deg": 27.0}, elements=12,
+                       distributed=(DistributedMass("fuel", 400.0, 100.0, 0.0, 0.7, 0.4),))
+    sf = fuel.structure()
+    w0 = normal_modes(sf, None, 4).omega
+    w1 = normal_modes(sf, sf.pack({"rho": 4 * 2700.0}), 4).omega
+    assert np.all(w1 > 0.5 * w0 * 1.01)
+
+
+def test_mass_matrix_integrates_the_box_and_non_structural_masses():
+    dm = DistributedMass("fuel", 500.0, 200.0, 0.0, 1.0, 0.45)
+    engine = LumpedMass("engine", 4000.0, 6.0, -2.0, -1.2)
+    beam = WingboxBeam(**{**UNIFORM, "taper": 0.5, "sweep_deg": 20.0}, elements=30,
+                       distributed=(dm,), masses=(engine,))
+    _, M = beam.structure().matrices()
+    u = np.zeros(beam.ndof)
+    u[0::5] = 1.0          # unit heave of every free node: w = 1 beyond the root element
+    lam = cos(radians(beam.axis_sweep_deg))
+    l1 = beam.element_length
+
+    def mu(s):             # mass per unit axis length: box walls + fuel (per span x cos L)
+        y = s * lam
+        return (UNIFORM["rho"] * beam.section(y).area
+                + (500.0 + (200.0 - 500.0) * y / beam.semispan) * lam)
+
+    xg, wg = np.polynomial.legendre.leggauss(40)
+    s_out = 0.5 * (xg + 1) * (beam.axis_length - l1) + l1
+    s_in, xi = 0.5 * (xg + 1) * l1, 0.5 * (xg + 1)
+    outer = 0.5 * (beam.axis_length - l1) * np.sum(wg * mu(s_out))
+    inner = 0.5 * l1 * np.sum(wg * mu(s_in) * (3 * xi**2 - 2 * xi**3) ** 2)
+    # the engine moves with the axis (no slope or twist): its whole mass
+    assert u @ M @ u == pytest.approx(outer + inner + engine.mass, rel=1e-12)
+
+
+def test_derivatives_of_modes_in_rho_E_G_match_finite_differences():
+    beam = WingboxBeam(**{**UNIFORM, "sweep_deg": 27.0, "taper": 0.3, "wall_taper": 0.5,
+                          "front_height": 0.12, "rear_height": 0.08, "elastic_axis": 0.37},
+                       elements=8, distributed=(DistributedMass("fuel", 800.0, 200.0, 0.0,
+                                                                0.7, 0.42, 0.1),),
+                       masses=(LumpedMass("engine", 5000.0, 4.0, -2.5, -1.5, 800.0, 300.0,
+                                          900.0),))
+    s = beam.structure()
+    reference = normal_modes(s, None, 5)
+    fn = ModeMap(s, reference).function()
+    theta = s.pack()
+    import casadi as ca
+
+    x = ca.MX.sym("x", theta.size)
+    omega, phi = fn(x)
+    jac = ca.Function("j", [x], [ca.jacobian(omega, x), ca.jacobian(ca.vec(phi), x)])
+    jw, jp = (np.asarray(a) for a in jac(theta))
+    for name in ("rho", "E", "G", "masses.engine.x", "distributed.fuel.factor"):
+        i = s.index(name)
+        h = 1e-4 * abs(theta[i])
+        plus, minus = theta.copy(), theta.copy()
+        plus[i] += h
+        minus[i] -= h
+        bp, bm = (normal_modes(s, t, 5, reference=reference) for t in (plus, minus))
+        fd_w = (bp.omega - bm.omega) / (2 * h)
+        fd_p = ((bp.phi - bm.phi) / (2 * h)).T.ravel()
+        assert np.max(np.abs(jw[:, i] - fd_w)) <= 1e-6 * np.max(np.abs(fd_w)), name
+        assert np.max(np.abs(jp[:, i] - fd_p)) <= 1e-5 * np.max(np.abs(fd_p)), name
+
+
+def test_mode_names_and_energy_fractions():
+    beam = WingboxBeam(**UNIFORM, elements=20)
+    basis = normal_modes(beam.structure(), None, 6)
+    frac = beam.energy_fractions(basis.phi)
+    np.testing.assert_allclose(sum(frac.values()), 1.0, rtol=1e-12)
+    names = beam.describe_modes(basis.phi)
+    assert names[0] == "1st bending"
+    assert sum("torsion" in n for n in names) >= 1
+
+
+def test_lumped_mass_moves_as_a_point_on_a_rigid_arm():
+    engine = LumpedMass("engine", 3500.0, 5.2, -2.1, -1.3, 700.0, 250.0, 800.0)
+    beam = WingboxBeam(**{**UNIFORM, "sweep_deg": 31.0, "taper": 0.35}, elements=9,
+                       masses=(engine,))
+    bare = WingboxBeam(**{**UNIFORM, "sweep_deg": 31.0, "taper": 0.35}, elements=9)
+    M_engine = beam.structure().matrices()[1] - bare.structure().matrices()[1]
+    L = radians(beam.axis_sweep_deg)
+    e_s, e_n, e_z = (np.array([sin(L), cos(L), 0.0]), np.array([cos(L), -sin(L), 0.0]),
+                     np.array([0.0, 0.0, 1.0]))
+    u = np.random.default_rng(3).normal(size=beam.ndof)
+    q = {k: float((beam.point_matrix([engine.y], k) @ u)[0])
+         for k in ("heave", "slope", "chord", "chord_slope", "twist")}
+    omega = q["slope"] * e_n + q["twist"] * e_s - q["chord_slope"] * e_z
+    arm = engine.x * np.array([1.0, 0.0, 0.0]) + engine.z * e_z      # streamwise x, up z
+    velocity = q["chord"] * e_n + q["heave"] * e_z + np.cross(omega, arm)
+    spin = (engine.pitch_inertia * (omega @ e_s) ** 2 + engine.roll_inertia * (omega @ e_n) ** 2
+            + engine.yaw_inertia * (omega @ e_z) ** 2)
+    assert u @ M_engine @ u == pytest.approx(engine.mass * velocity @ velocity + spin,
+                                             rel=1e-12)
