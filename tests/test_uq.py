@@ -184,3 +184,27 @@ def test_interval_ipopt_vs_vertices_and_random_points(model, flight):
     assert iv.active_lower == ("store.x:lower",) and iv.active_upper == ("store.x:upper",)
     # the linearised estimate sits close (the response is nearly linear over +-3 sigma)
     assert abs(iv.linearised.minimum - iv.lower) < 0.05 * (iv.upper - iv.lower)
+
+
+def test_perturbation_of_a_flutter_altitude():
+    # an altitude flutter parameter (km) is read from the flight condition, not a field
+    # of it; the first-order d h_F / d GJ against finite differences of re-solved points
+    from casflutter.api import flutter_case, track_case
+
+    model = build_model("cases/goland_altitude.yaml")
+    tracked = track_case(model)
+    onset = next(c for c in tracked.crossings if c.kind == "onset")
+    flight = model.flight.with_parameter("altitude", onset.on_unstable_side(0.02))
+    gj = model.case.parameters()["GJ"]
+    us = UncertainSet((Normal("GJ", gj, 0.02 * gj),))
+    pr = perturbation(model, us, quantity="flutter", route="2", flight=flight, mode=onset.mode)
+    assert pr.value == pytest.approx(onset.value, abs=0.05)
+
+    def altitude(value):
+        m = build_model(model.case.with_parameters({"GJ": value}))
+        (point,) = [p for p in flutter_case(m) if p.kind == "onset"]
+        return point.value
+
+    h = 1e-3 * gj
+    fd = (altitude(gj + h) - altitude(gj - h)) / (2 * h)
+    assert pr.gradient[0] == pytest.approx(fd, rel=1e-4)

@@ -106,9 +106,7 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
         ctx.flutter = r.flutter(mean, on_failure="raise")
     elif quantity == "flutter":
         fl = mean.flight
-        mu0 = {"speed": fl.speed, "density": fl.density}.get(ctx.parameter)
-        if mu0 is None:
-            mu0 = getattr(fl, ctx.parameter)
+        mu0 = fl.parameter(ctx.parameter)       # altitude in km, as the Hopf unknown
         ctx.flutter = solve_flutter(ctx.residual(), fl, ctx.parameter, mu0,
                                     mean.solution.eigenvalue, mean.solution.eigenvector,
                                     theta=smap.base, mode=mean.mode, on_failure="raise")
