@@ -13,7 +13,7 @@ import numpy as np
 
 from casflutter.aero.base import Interface, InterfaceDof
 from casflutter.aero.strip import StripTheory, wagner_lags
-from casflutter.case import BeamSpec, Case, TypicalSectionSpec, load_case
+from casflutter.case import BeamSpec, Case, TypicalSectionSpec, WingboxSpec, load_case
 from casflutter.errors import CaseError, ConvergenceError, NonPhysicalError
 from casflutter.flight import isa
 from casflutter.stability.divergence import solve_divergence
@@ -24,6 +24,7 @@ from casflutter.stability.tracking import track
 from casflutter.structure.beam import BeamModel
 from casflutter.structure.modes import ModalBasis, normal_modes
 from casflutter.structure.section import TypicalSection
+from casflutter.structure.wingbox import WingboxBeam
 
 __all__ = ["Model", "build_model", "build_modes", "build_structural", "build_aero", "steady_case",
            "track_case", "flutter_case", "divergence_case", "matching_note", "nondimensional",
@@ -31,9 +32,11 @@ __all__ = ["Model", "build_model", "build_modes", "build_structural", "build_aer
 
 
 def build_structural(spec):
-    """Structural model (BeamModel or TypicalSection) from its case section."""
+    """Structural model (BeamModel, TypicalSection or WingboxBeam) from its case section."""
     if isinstance(spec, BeamSpec):
         return BeamModel.from_spec(spec)
+    if isinstance(spec, WingboxSpec):
+        return WingboxBeam.from_spec(spec)
     if isinstance(spec, TypicalSectionSpec):
         return TypicalSection.from_spec(spec)
     raise CaseError(f"structure: unsupported model {type(spec).__name__}")
@@ -41,6 +44,8 @@ def build_structural(spec):
 
 def build_aero(spec, structural):
     """Aerodynamic model for a structural model from the case's aero section."""
+    if isinstance(structural, WingboxBeam):
+        return _wingbox_aero(spec, structural)
     if spec.model == "strip":
         options = dict(lift_slope=spec.lift_slope, compressibility=spec.compressibility,
                        tip_loss=spec.tip_loss, wagner=wagner_lags(spec.wagner))
@@ -73,6 +78,35 @@ def build_aero(spec, structural):
                               reduced_frequencies=k, lags=spec.lags, constrain=constrain,
                               rfa=spec.rfa, symmetric=spec.symmetric)
     raise CaseError(f"aero.model: unsupported model {spec.model!r}")
+
+
+def _wingbox_aero(spec, wing: WingboxBeam):
+    """Aerodynamics on the wing box's planform: streamwise strips (unswept wings only) or
+    the doublet lattice with the structure's root chord, taper and leading-edge sweep."""
+    if spec.model == "strip":
+        if wing.sweep_deg != 0.0:
+            raise CaseError(f"aero.model: strip theory has no sweep model (structure."
+                            f"sweep_deg = {wing.sweep_deg:g}); use aero.model: dlm")
+        edges = np.linspace(0.0, wing.semispan, spec.strips + 1)
+        y = 0.5 * (edges[1:] + edges[:-1])
+        return StripTheory(y=y, width=np.diff(edges), semichord=0.5 * wing.chord(y),
+                           x_ref=wing.x_elastic_axis(y), lift_slope=spec.lift_slope,
+                           compressibility=spec.compressibility, tip_loss=spec.tip_loss,
+                           wagner=wagner_lags(spec.wagner))
+    if spec.model != "dlm":
+        raise CaseError(f"aero.model: {spec.model} is not available for wingbox structures "
+                        f"(use dlm, or strip for an unswept wing)")
+    from casflutter.aero.dlm import DoubletLattice, reduced_frequency_grid
+
+    k = reduced_frequency_grid(spec.k_max, spec.frequencies)
+    constrain = (None if spec.constrain_k is None else
+                 min(k[1:], key=lambda kk: abs(kk - spec.constrain_k)))
+    return DoubletLattice(semispan=wing.semispan, root_chord=wing.root_chord,
+                          x_ref=wing.elastic_axis, taper=wing.taper,
+                          sweep_deg=wing.leading_edge_sweep_deg,
+                          dihedral_deg=spec.dihedral_deg, chordwise=spec.chordwise,
+                          spanwise=spec.spanwise, reduced_frequencies=k, lags=spec.lags,
+                          constrain=constrain, rfa=spec.rfa, symmetric=spec.symmetric)
 
 
 @dataclass
@@ -285,6 +319,8 @@ def surface_displacements(model: Model, *, chordwise: int = 9):
     as the aerodynamic interface sees it).
     """
     structural = model.structural
+    if isinstance(structural, WingboxBeam):
+        return _wingbox_surface(model, chordwise)
     if isinstance(structural, BeamModel):
         y = np.linspace(0.0, structural.semispan, structural.elements + 1)   # the nodes
         chord = structural.chord
@@ -301,6 +337,24 @@ def surface_displacements(model: Model, *, chordwise: int = 9):
     surface = Interface(tuple(InterfaceDof("heave", float(yy), float(xx))
                               for xx, yy in zip(X.ravel(), Y.ravel())))
     return points, quads, np.asarray(structural.transfer(surface) @ model.basis.phi).T
+
+
+def _wingbox_surface(model: Model, chordwise: int):
+    """surface_displacements of a wing box: its trapezoidal swept planform (global x) at
+    the node stations, points moving as the streamwise interface sections do."""
+    wing = model.structural
+    y = wing.nodes
+    frac = np.linspace(0.0, 1.0, chordwise)
+    F, Y = np.meshgrid(frac, y, indexing="ij")                             # (nx, ny)
+    local = F * wing.chord(Y)                                              # aft of local LE
+    x_le = Y * np.tan(np.radians(wing.leading_edge_sweep_deg))
+    points = np.column_stack([(x_le + local).ravel(), Y.ravel(), np.zeros(Y.size)])
+    node = np.arange(Y.size).reshape(Y.shape)
+    quads = np.column_stack([node[:-1, :-1].ravel(), node[1:, :-1].ravel(),
+                             node[1:, 1:].ravel(), node[:-1, 1:].ravel()])
+    surface = Interface(tuple(InterfaceDof("heave", float(yy), float(xx))
+                              for xx, yy in zip(local.ravel(), Y.ravel())))
+    return points, quads, np.asarray(wing.transfer(surface) @ model.basis.phi).T
 
 
 def export_vtk(model: Model, out, points_flutter=(), *, phases: int = 16) -> list:

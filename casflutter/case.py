@@ -49,6 +49,9 @@ __all__ = [
     "StoreSpec",
     "SpringSpec",
     "TypicalSectionSpec",
+    "WingboxSpec",
+    "DistributedMassSpec",
+    "LumpedMassSpec",
     "SectionSpec",
     "StripSpec",
     "EulerSpec",
@@ -334,7 +337,7 @@ _spec = dataclasses.dataclass(frozen=True, kw_only=True)
 # Structure
 # ---------------------------------------------------------------------------------------
 
-STRUCTURE_MODELS = ("beam", "typical_section")
+STRUCTURE_MODELS = ("beam", "typical_section", "wingbox")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _WITH_PARAMETERS = "<with_parameters>"
 
@@ -599,7 +602,223 @@ class TypicalSectionSpec(_ParametricSpec):
         return new
 
 
-_STRUCTURE_CLASSES = {"beam": BeamSpec, "typical_section": TypicalSectionSpec}
+# -- wing box (casflutter.structure.wingbox) ---------------------------------------------
+
+
+@_spec
+class DistributedMassSpec(_ParametricSpec):
+    """A distributed non-structural mass on the wing box (fuel, systems)."""
+
+    name: str = declare("str", desc="mass name (the key in `distributed`)")
+    inboard: float = declare("float", ge=0, le=1e5, units="kg/m",
+                             desc="mass per unit span (y) at the inboard end")
+    outboard: float = declare("float", ge=0, le=1e5, units="kg/m",
+                              desc="mass per unit span (y) at the outboard end; linear between")
+    start: float = declare("float", default=0.0, ge=0, lt=1, units="span fraction",
+                           desc="inboard end")
+    end: float = declare("float", default=1.0, gt=0, le=1, units="span fraction",
+                         desc="outboard end, > start")
+    x: float = declare("float", gt=0, lt=1, units="chord fraction",
+                       desc="CG aft of the local leading edge")
+    gyration: float = declare("float", default=0.0, ge=0, le=1, units="chord fraction",
+                              desc="radius of gyration about its CG (pitch)")
+    factor: float = declare("float", default=1.0, ge=0, le=100, units="-",
+                            desc="scales the mass (e.g. fuel state)", parameter=True)
+
+
+@_spec
+class LumpedMassSpec(_ParametricSpec):
+    """A point mass rigidly attached to the wing-box axis (an engine on its pylon)."""
+
+    name: str = declare("str", desc="mass name (the key in `masses`)")
+    mass: float = declare("float", ge=0, le=1e6, units="kg", desc="mass", parameter=True)
+    y: float = declare("float", gt=0, le=1000, units="m",
+                       desc="span station of the attachment on the elastic axis, in (0, semispan]")
+    x: float = declare("float", default=0.0, ge=-200, le=200, units="m",
+                       desc="CG streamwise aft of the elastic axis (negative: forward), "
+                            "|x| <= 2 local chords", parameter=True)
+    z: float = declare("float", default=0.0, ge=-100, le=100, units="m",
+                       desc="CG above the axis (negative: below), |z| <= local chord",
+                       parameter=True)
+    pitch_inertia: float = declare("float", default=0.0, ge=0, le=1e7, units="kg m^2",
+                                   desc="about its CG, axis parallel to the elastic axis",
+                                   parameter=True)
+    roll_inertia: float = declare("float", default=0.0, ge=0, le=1e7, units="kg m^2",
+                                  desc="about its CG, axis in the wing plane normal to the "
+                                       "elastic axis", parameter=True)
+    yaw_inertia: float = declare("float", default=0.0, ge=0, le=1e7, units="kg m^2",
+                                 desc="about its CG, vertical axis", parameter=True)
+
+
+@_spec
+class WingboxSpec(_ParametricSpec):
+    """Swept, tapered wing-box beam (flap, in-plane bending, torsion) from a thin-walled
+    single-cell box; material rho, E, G are named parameters."""
+
+    model: ClassVar[str] = "wingbox"
+
+    semispan: float = declare("float", ge=0.1, le=200, units="m",
+                              desc="span y of the half wing (normal to the stream)")
+    root_chord: float = declare("float", ge=0.01, le=100, units="m",
+                                desc="streamwise root chord (also the DLM planform)")
+    taper: float = declare("float", default=1.0, gt=0, le=1, units="-",
+                           desc="tip chord / root chord")
+    sweep_deg: float = declare("float", default=0.0, ge=-60, le=60, units="deg",
+                               desc="quarter-chord sweep")
+    elastic_axis: float = declare("float", gt=0, lt=1, units="chord fraction",
+                                  desc="elastic axis (straight) aft of the leading edge, "
+                                       "within the box")
+    front_spar: float = declare("float", gt=0, lt=1, units="chord fraction",
+                                desc="front spar")
+    rear_spar: float = declare("float", gt=0, lt=1, units="chord fraction",
+                               desc="rear spar, > front_spar")
+    front_height: float = declare("float", gt=0, le=0.5, units="chord fraction",
+                                  desc="front spar height (section thickness there)")
+    rear_height: float = declare("float", gt=0, le=0.5, units="chord fraction",
+                                 desc="rear spar height (section thickness there)")
+    skin_thickness: float = declare("float", gt=0, le=0.5, units="m",
+                                    desc="upper and lower skin thickness at the root")
+    spar_thickness: float = declare("float", gt=0, le=0.5, units="m",
+                                    desc="spar web thickness at the root")
+    wall_taper: float = declare("float", default=1.0, gt=0, le=10, units="-",
+                                desc="tip / root wall thickness (linear in y)")
+    stringers: float = declare("float", default=0.0, ge=0, le=5, units="-",
+                               desc="smeared skin-stringer area per unit skin area: adds to "
+                                    "bending area and mass, not to the torsion (shear) path")
+    rho: float = declare("float", ge=1, le=1e5, units="kg/m^3", desc="box material density",
+                         parameter=True)
+    E: float = declare("float", ge=1e6, le=1e13, units="Pa", desc="Young's modulus",
+                       parameter=True)
+    G: float = declare("float", ge=1e6, le=1e13, units="Pa", desc="shear modulus",
+                       parameter=True)
+    elements: int = declare("int", default=20, ge=1, le=500, desc="number of finite elements")
+    modes: int = declare("int", default=6, ge=1, le=100,
+                         desc="retained normal modes, <= the free DOFs (5 x elements)")
+    damping: float = declare("float", default=0.0, ge=0, le=1, units="-",
+                             desc="modal damping ratio")
+    distributed: tuple[DistributedMassSpec, ...] = dataclasses.field(
+        default=(), metadata={"nested": True,
+                              "desc": "optional mapping name -> distributed mass"})
+    masses: tuple[LumpedMassSpec, ...] = dataclasses.field(
+        default=(), metadata={"nested": True, "desc": "optional mapping name -> lumped mass"})
+
+    _GROUPS: ClassVar[dict] = {"distributed": DistributedMassSpec, "masses": LumpedMassSpec}
+
+    @classmethod
+    def _read_nested(cls, mapping, values, path, ctx):
+        for group, spec_cls in cls._GROUPS.items():
+            gpath = _join(path, group)
+            items = _require_mapping(mapping.get(group), gpath, ctx, allow_none=True)
+            out = []
+            for name, item in items.items():
+                ipath = _join(gpath, name)
+                if not _NAME_RE.match(name):
+                    ctx.fail(ipath, "names must be identifiers (letters, digits, _)")
+                if isinstance(item, Mapping) and "name" in item:
+                    ctx.fail(_join(ipath, "name"), "unknown key (the name is the mapping key)")
+                iv = _read_fields(spec_cls, {**_require_mapping(item, ipath, ctx),
+                                             "name": name}, ipath, ctx)
+                out.append(spec_cls(**iv))
+            values[group] = tuple(out)
+
+    def chord_at(self, y: float) -> float:
+        return self.root_chord * (1.0 - (1.0 - self.taper) * y / self.semispan)
+
+    def _check(self, path, ctx):
+        if self.modes > 5 * self.elements:
+            ctx.fail(_join(path, "modes"), f"must be <= the beam's free DOFs (5 x elements = "
+                                           f"{5 * self.elements}), got {self.modes}")
+        if not self.rear_spar > self.front_spar:
+            ctx.fail(_join(path, "rear_spar"), f"must be > front_spar "
+                                               f"({self.front_spar:g}), got {self.rear_spar!r}")
+        if not self.front_spar <= self.elastic_axis <= self.rear_spar:
+            ctx.fail(_join(path, "elastic_axis"),
+                     f"must lie within the box [front_spar, rear_spar] = "
+                     f"[{self.front_spar:g}, {self.rear_spar:g}], got {self.elastic_axis!r}")
+        dc = self.root_chord * (1.0 - self.taper) / self.semispan
+        axis = math.degrees(math.atan(math.tan(math.radians(self.sweep_deg))
+                                      + (0.25 - self.elastic_axis) * dc))
+        if abs(axis) > 70.0:
+            ctx.fail(_join(path, "sweep_deg"), f"gives an elastic-axis sweep of {axis:.1f} "
+                                               f"deg; at most 70 deg is accepted")
+        for d in self.distributed:
+            if not d.end > d.start:
+                ctx.fail(_join(path, f"distributed.{d.name}.end"),
+                         f"must be > start ({d.start:g}), got {d.end!r}")
+        for m in self.masses:
+            mpath = _join(path, f"masses.{m.name}")
+            if not 0 < m.y <= self.semispan:
+                ctx.fail(_join(mpath, "y"),
+                         f"must be within (0, semispan={self.semispan:g}], got {m.y!r}")
+            c = self.chord_at(m.y)
+            if abs(m.x) > 2 * c:
+                ctx.fail(_join(mpath, "x"), f"must be within 2 local chords of the axis "
+                                            f"[{-2 * c:.4g}, {2 * c:.4g}], got {m.x!r}")
+            if abs(m.z) > c:
+                ctx.fail(_join(mpath, "z"), f"must be within one local chord of the axis "
+                                            f"[{-c:.4g}, {c:.4g}], got {m.z!r}")
+
+    def parameters(self) -> dict[str, float]:
+        """All named PARAMETERs: name -> nominal value (floats)."""
+        out = self._own_parameters()
+        for group in self._GROUPS:
+            for item in getattr(self, group):
+                out.update(item._own_parameters(f"{group}.{item.name}."))
+        return out
+
+    def with_parameters(self, values: Mapping[str, float], *,
+                        source: str = _WITH_PARAMETERS) -> WingboxSpec:
+        """A new spec with the named PARAMETER values replaced (CaseError naming the
+        field for unknown names or non-physical values)."""
+        ctx, _path = _Ctx(source, None), "structure"
+        _unknown_parameters(values, self.parameters(), ctx, _path)
+        own, grouped = {}, {g: {} for g in self._GROUPS}
+        for name, v in values.items():
+            head, _, rest = name.partition(".")
+            if head in grouped:
+                item, _, key = rest.partition(".")
+                grouped[head].setdefault(item, {})[key] = v
+            else:
+                own[name] = v
+        new = self._replace_own(own, _path, ctx)
+        for group, changes in grouped.items():
+            if changes:
+                new = dataclasses.replace(new, **{group: tuple(
+                    it._replace_own(changes[it.name], _join(_path, f"{group}.{it.name}"), ctx)
+                    if it.name in changes else it for it in getattr(self, group))})
+        new._check(_path, ctx)
+        return new
+
+
+def _wingbox_parameter_decls(structure) -> dict[str, Decl]:
+    """Declarations of the wing box's grouped PARAMETERs (distributed.<n>.*, masses.<n>.*)."""
+    out = {}
+    for group, spec_cls in WingboxSpec._GROUPS.items():
+        decls = {n: d for n, d in _decls(spec_cls).items() if d.parameter}
+        for item in getattr(structure, group):
+            out.update({f"{group}.{item.name}.{n}": d for n, d in decls.items()})
+    return out
+
+
+def _check_wingbox_models(structure, aero, ctx):
+    """The wing box with an aerodynamic model: DLM takes its planform from the structure;
+    strip theory has no sweep model."""
+    if isinstance(aero, DlmSpec):
+        for key, default in (("taper", 1.0), ("sweep_deg", 0.0)):
+            if getattr(aero, key) != default:
+                ctx.fail(_join("aero", key), f"the wingbox structure defines the planform "
+                                             f"(structure.{key}); leave aero.{key} out")
+    elif isinstance(aero, StripSpec):
+        if structure.sweep_deg != 0.0:
+            ctx.fail("aero.model", f"strip theory has no sweep model (structure.sweep_deg = "
+                                   f"{structure.sweep_deg:g}); use aero.model: dlm")
+    else:
+        ctx.fail("aero.model", f"{aero.model} is not available for wingbox structures "
+                               f"(use dlm, or strip for an unswept wing)")
+
+
+_STRUCTURE_CLASSES = {"beam": BeamSpec, "typical_section": TypicalSectionSpec,
+                      "wingbox": WingboxSpec}
 
 
 def _read_structure(mapping, path, ctx):
@@ -1127,7 +1346,7 @@ class Case(_Spec):
 
     name: str = declare("str", desc="case name")
     description: str = declare("str", default="", desc="free text")
-    structure: BeamSpec | TypicalSectionSpec = nested("structural model", required=True)
+    structure: BeamSpec | TypicalSectionSpec | WingboxSpec = nested("structural model", required=True)
     aero: StripSpec | EulerSpec | DlmSpec = nested("aerodynamic model", required=True)
     flight: FlightSpec = nested("flight condition and sweep", required=True)
     uncertain: tuple[UncertainSpec, ...] = dataclasses.field(
@@ -1208,6 +1427,8 @@ def _check_models(structure, aero, flight, ctx):
     """Rules that join the structure, aero and flight sections (the solvers' preconditions,
     checked before anything is built)."""
     mach = flight.condition().mach
+    if isinstance(structure, WingboxSpec):
+        _check_wingbox_models(structure, aero, ctx)
     if isinstance(aero, EulerSpec):
         if not isinstance(structure, TypicalSectionSpec):
             ctx.fail("aero.model", "euler is available for typical_section structures only")
@@ -1227,7 +1448,7 @@ def _check_models(structure, aero, flight, ctx):
             ctx.fail("flight.mach", f"must be within (0, 1) for compressibility "
                                     f"prandtl_glauert, got {mach:g}")
     elif isinstance(aero, DlmSpec):
-        if not isinstance(structure, BeamSpec):
+        if not isinstance(structure, (BeamSpec, WingboxSpec)):
             ctx.fail("aero.model", "dlm needs a beam structure (a wing planform)")
         if mach >= 1:
             ctx.fail("flight.mach", f"must be < 1 for the doublet lattice (subsonic kernel), "
@@ -1241,6 +1462,8 @@ def _parameter_decls(structure) -> dict[str, Decl]:
             out.update({f"store.{n}": d for n, d in _decls(StoreSpec).items() if d.parameter})
         for sp in structure.springs:
             out[f"springs.{sp.name}.stiffness"] = _decls(SpringSpec)["stiffness"]
+    if isinstance(structure, WingboxSpec):
+        out.update(_wingbox_parameter_decls(structure))
     return out
 
 
@@ -1400,6 +1623,9 @@ _SCHEMA_SECTIONS = (
     ("", "Case"), ("structure (model: beam)", "BeamSpec"), ("structure.store", "StoreSpec"),
     ("structure.springs.<name>", "SpringSpec"),
     ("structure (model: typical_section)", "TypicalSectionSpec"),
+    ("structure (model: wingbox)", "WingboxSpec"),
+    ("structure.distributed.<name>", "DistributedMassSpec"),
+    ("structure.masses.<name>", "LumpedMassSpec"),
     ("aero (model: strip)", "StripSpec"), ("aero.section", "SectionSpec"),
     ("aero (model: euler)", "EulerSpec"), ("aero (model: dlm)", "DlmSpec"),
     ("flight", "FlightSpec"), ("flight.sweep", "SweepSpec"),
@@ -1426,7 +1652,7 @@ def _schema_rows(cls) -> list[tuple[str, str, str, str, str, str]]:
     """``(key, type, default, bounds, units, description)`` per field of a spec."""
     rows = []
     for key, kind, default, bounds, rest in cls.fields_doc():
-        if cls is SpringSpec and key == "name":
+        if cls in (SpringSpec, DistributedMassSpec, LumpedMassSpec) and key == "name":
             continue
         units, _, desc = rest.partition(" -- ") if kind != "section" else ("", "", rest)
         default = default.replace("default ", "")

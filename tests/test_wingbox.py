@@ -252,3 +252,115 @@ def test_lumped_mass_moves_as_a_point_on_a_rigid_arm():
             + engine.yaw_inertia * (omega @ e_z) ** 2)
     assert u @ M_engine @ u == pytest.approx(engine.mass * velocity @ velocity + spin,
                                              rel=1e-12)
+
+
+# -- case file, API and aerodynamic models ------------------------------------------------
+
+import copy  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import yaml  # noqa: E402
+
+from casflutter.case import load_case, parse_case  # noqa: E402
+from casflutter.errors import CaseError  # noqa: E402
+
+CASE = Path(__file__).resolve().parents[1] / "cases" / "transport_wing_dlm.yaml"
+
+
+def _data():
+    """The case file as a mapping, read with the case loader's YAML 1.2 rules."""
+    from casflutter.case import _Loader
+
+    return yaml.load(CASE.read_text(), Loader=_Loader)  # noqa: S506 - SafeLoader subclass
+
+
+def _coarse(data=None):
+    """The transport wing on a coarse lattice and mesh (fast)."""
+    data = _data() if data is None else data
+    data["structure"].update(elements=10, modes=5)
+    data["aero"].update(chordwise=4, spanwise=12, frequencies=8, lags=4)
+    return data
+
+
+@pytest.mark.parametrize("where, value, field", [
+    (("structure", "rear_spar"), 0.1, "structure.rear_spar"),
+    (("structure", "elastic_axis"), 0.7, "structure.elastic_axis"),
+    (("structure", "modes"), 200, "structure.modes"),
+    (("structure", "rho"), -5.0, "structure.rho"),
+    (("structure", "masses", "engine", "y"), 30.0, "structure.masses.engine.y"),
+    (("structure", "masses", "engine", "x"), -15.0, "structure.masses.engine.x"),
+    (("structure", "masses", "engine", "massa"), 1.0, "structure.masses.engine.massa"),
+    (("structure", "distributed", "fuel", "end"), 0.0, "structure.distributed.fuel.end"),
+    (("aero", "taper"), 0.5, "aero.taper"),
+    (("aero", "sweep_deg"), 20.0, "aero.sweep_deg"),
+])
+def test_wingbox_case_errors_name_the_field(where, value, field):
+    data = _data()
+    node = data
+    for key in where[:-1]:
+        node = node[key]
+    node[where[-1]] = value
+    with pytest.raises(CaseError) as err:
+        parse_case(data, "w.yaml")
+    message = str(err.value)
+    assert "\n" not in message and message.startswith(f"w.yaml: {field}"), message
+
+
+def test_strip_theory_refuses_a_swept_wingbox_and_euler_any():
+    data = _data()
+    data["aero"] = {"model": "strip", "strips": 10}
+    with pytest.raises(CaseError, match="aero.model: strip theory has no sweep model"):
+        parse_case(data, "w.yaml")
+    data["aero"] = {"model": "euler", "airfoil": "naca0012"}
+    with pytest.raises(CaseError, match="aero.model: euler is not available for wingbox"):
+        parse_case(data, "w.yaml")
+
+
+def test_with_parameters_reaches_grouped_parameters():
+    case = load_case(CASE)
+    assert {"rho", "E", "G", "masses.engine.mass", "distributed.fuel.factor"} <= set(
+        case.parameters())
+    new = case.with_parameters({"rho": 2700.0, "masses.engine.x": -2.0,
+                                "distributed.fuel.factor": 0.5})
+    assert new.structure.rho == 2700.0
+    assert new.structure.masses[0].x == -2.0 and new.structure.distributed[0].factor == 0.5
+    with pytest.raises(CaseError, match=r"structure.masses.engine.x: must be within 2 local"):
+        case.with_parameters({"masses.engine.x": -50.0})
+    with pytest.raises(CaseError, match=r"structure.Rho: unknown parameter; did you mean"):
+        case.with_parameters({"Rho": 2700.0})
+
+
+def test_unswept_wingbox_on_tapered_strips():
+    from casflutter.api import build_model
+
+    data = _coarse()
+    data["structure"]["sweep_deg"] = 0.0
+    data["aero"] = {"model": "strip", "strips": 12, "compressibility": "prandtl_glauert"}
+    model = build_model(parse_case(data, "w.yaml"))
+    wing, strips = model.structural, model.aero
+    np.testing.assert_allclose(2 * strips.semichord, wing.chord(strips.y), rtol=1e-14)
+    np.testing.assert_allclose(strips.x_ref, wing.x_elastic_axis(strips.y), rtol=1e-14)
+    # at the interface points (on the elastic axis) heave is w and pitch is theta cos L -
+    # w' sin L, L the (small, taper-induced) sweep of the elastic axis
+    L = radians(wing.axis_sweep_deg)
+    T = wing.transfer(strips.interface)
+    expect_h = wing.point_matrix(strips.y, "heave")
+    expect_a = cos(L) * wing.point_matrix(strips.y, "twist") - sin(L) * wing.point_matrix(
+        strips.y, "slope")
+    np.testing.assert_allclose(T[0::2].toarray(), expect_h.toarray(), atol=1e-15)
+    np.testing.assert_allclose(T[1::2].toarray(), expect_a.toarray(), atol=1e-15)
+
+
+def test_transport_wing_on_a_coarse_lattice_tracks():
+    from casflutter.api import build_model, track_case
+
+    model = build_model(parse_case(_coarse(), "w.yaml"))
+    wing, dlm = model.structural, model.aero
+    # the lattice is the structure's planform; its interface points lie on the elastic axis
+    assert (dlm.root_chord, dlm.taper) == (wing.root_chord, wing.taper)
+    assert dlm.sweep_deg == pytest.approx(wing.leading_edge_sweep_deg, rel=1e-14)
+    np.testing.assert_allclose(dlm._point(dlm.strip_span, dlm.x_ref)[:, 0],
+                               dlm.strip_span * np.tan(radians(dlm.sweep_deg))
+                               + wing.x_elastic_axis(dlm.strip_span), rtol=1e-14)
+    tracked = track_case(model, parameter="altitude", values=np.array([12.0, 9.0, 6.0]))
+    assert tracked.success and np.all(tracked.converged)

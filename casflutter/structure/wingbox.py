@@ -21,7 +21,8 @@ parallel to the axis), so the box width is (x_r - x_f) c(y) cos L. The spar heig
 *given* fractions h_f, h_r of the local chord (the section's thickness at the spars, read
 off its ordinates); skins are straight between the spar caps, so the box is a trapezoid
 symmetric about z = 0. Walls: skin thickness t_s, web thickness t_w (both spars), each
-scaled by 1 + (wall_taper - 1) y / b. Thin-walled line integrals give the wall area A,
+scaled by 1 + (wall_taper - 1) y / b; smeared skin stringers (area ``stringers`` times
+the skin's) add to the direct-stress area and the mass, not to the shear path. Thin-walled line integrals give the wall area A,
 I_flap = int z^2 dA (about z = 0), I_chord about the centroid's chordwise position, and
 Bredt-Batho J = 4 A_e^2 / oint ds/t (A_e the enclosed area). Assumption: the elastic
 axis is an input chord fraction (the shear centre of a near-rectangular box lies close to
@@ -89,18 +90,24 @@ class BoxSection:
     enclosed: np.ndarray
 
 
-def box_section(n_front, n_rear, h_front, h_rear, t_skin, t_web) -> BoxSection:
+def box_section(n_front, n_rear, h_front, h_rear, t_skin, t_web,
+                stringers=0.0) -> BoxSection:
     """Symmetric trapezoidal single-cell box: spar webs at chordwise positions n_front <
     n_rear (m aft of the EA) with heights h_front, h_rear (m), skins straight between the
-    caps. Thin-walled (midline) integrals, exact for straight walls; inputs broadcast."""
+    caps. Thin-walled (midline) integrals, exact for straight walls; inputs broadcast.
+
+    ``stringers``: smeared stringer area per unit skin area. Stringers carry direct stress
+    and mass (skin thickness t_skin (1 + stringers) in A, I and the inertia) but no shear
+    flow (t_skin alone in J)."""
     nf, nr, hf, hr, ts, tw = np.broadcast_arrays(*(np.asarray(a, float) for a in
                                                    (n_front, n_rear, h_front, h_rear,
                                                     t_skin, t_web)))
     width = nr - nf
     skin = np.hypot(width, 0.5 * (hr - hf))
+    tb = ts * (1.0 + stringers)
     # walls as straight segments (n1, z1) -> (n2, z2), thickness t: front, rear, upper, lower
     walls = [(nf, -hf / 2, nf, hf / 2, tw, hf), (nr, -hr / 2, nr, hr / 2, tw, hr),
-             (nf, hf / 2, nr, hr / 2, ts, skin), (nf, -hf / 2, nr, -hr / 2, ts, skin)]
+             (nf, hf / 2, nr, hr / 2, tb, skin), (nf, -hf / 2, nr, -hr / 2, tb, skin)]
     area = sum(t * l for *_, t, l in walls)
     s_n = sum(t * l * (n1 + n2) / 2 for n1, _, n2, _, t, l in walls)
     i_nn = sum(t * l * (n1**2 + n1 * n2 + n2**2) / 3 for n1, _, n2, _, t, l in walls)
@@ -178,7 +185,8 @@ class WingboxBeam:
     Lengths in m, ``sweep_deg`` the quarter-chord sweep (deg); chord fractions
     ``elastic_axis, front_spar, rear_spar`` and spar heights ``front_height, rear_height``
     (of the local chord); root wall thicknesses ``skin_thickness, spar_thickness`` (m)
-    scaled linearly to ``wall_taper`` times at the tip; ``rho, E, G`` the nominal named
+    scaled linearly to ``wall_taper`` times at the tip; ``stringers`` smeared stringer
+    area per unit skin area; ``rho, E, G`` the nominal named
     material parameters; ``distributed``/``masses`` tuples of DistributedMass/LumpedMass.
     """
 
@@ -197,6 +205,7 @@ class WingboxBeam:
     E: float
     G: float
     wall_taper: float = 1.0
+    stringers: float = 0.0
     distributed: tuple = ()
     masses: tuple = ()
     elements: int = 20
@@ -223,7 +232,8 @@ class WingboxBeam:
                    front_spar=spec.front_spar, rear_spar=spec.rear_spar,
                    front_height=spec.front_height, rear_height=spec.rear_height,
                    skin_thickness=spec.skin_thickness, spar_thickness=spec.spar_thickness,
-                   wall_taper=spec.wall_taper, rho=spec.rho, E=spec.E, G=spec.G,
+                   wall_taper=spec.wall_taper, stringers=spec.stringers, rho=spec.rho,
+                   E=spec.E, G=spec.G,
                    distributed=distributed, masses=masses, elements=spec.elements,
                    damping=spec.damping, n_modes=spec.modes)
 
@@ -281,7 +291,8 @@ class WingboxBeam:
         return box_section((self.front_spar - self.elastic_axis) * c * lam,
                            (self.rear_spar - self.elastic_axis) * c * lam,
                            self.front_height * c, self.rear_height * c,
-                           self.skin_thickness * walls, self.spar_thickness * walls)
+                           self.skin_thickness * walls, self.spar_thickness * walls,
+                           self.stringers)
 
     # -- parameters -----------------------------------------------------------------------
     def parameters(self) -> dict:
