@@ -44,6 +44,12 @@ def test_rectangular_box_matches_hand_formulas():
     assert moved.centroid == pytest.approx(0.5, rel=1e-13)
     assert moved.I_chord == pytest.approx(box.I_chord, rel=1e-12)
     assert moved.polar == pytest.approx(box.polar + box.area * 0.25, rel=1e-12)
+    # smeared stringers (area r times the skin's) thicken the skins for A and I, not for J
+    r = 1.5
+    stiff = box_section(-0.8, 0.8, H, H, ts, tw, stringers=r)
+    assert stiff.I_flap == pytest.approx(W * ts * (1 + r) * H**2 / 2 + tw * H**3 / 6)
+    assert stiff.area == pytest.approx(2 * W * ts * (1 + r) + 2 * H * tw)
+    assert stiff.J == pytest.approx(box.J, rel=1e-14)
 
 
 def test_trapezoidal_box_centroid_and_bredt():
@@ -53,10 +59,12 @@ def test_trapezoidal_box_centroid_and_bredt():
     skin = np.hypot(2.0, 0.1)
     area = tw * (hf + hr) + 2 * ts * skin
     assert box.area == pytest.approx(area, rel=1e-14)
-    assert box.centroid == pytest.approx((tw * hr * 2.0 + 2 * ts * skin * 1.0) / area)
+    assert box.centroid == pytest.approx((tw * hr * 2.0 + 2 * ts * skin * 1.0) / area,
+                                         rel=1e-13)
     assert box.centroid < 1.0
     enclosed = 2.0 * (hf + hr) / 2
-    assert box.J == pytest.approx(4 * enclosed**2 / ((hf + hr) / tw + 2 * skin / ts))
+    assert box.J == pytest.approx(4 * enclosed**2 / ((hf + hr) / tw + 2 * skin / ts),
+                                  rel=1e-13)
 
 
 def test_uniform_wingbox_matches_cantilever_and_torsion_closed_forms():
@@ -364,3 +372,16 @@ def test_transport_wing_on_a_coarse_lattice_tracks():
                                + wing.x_elastic_axis(dlm.strip_span), rtol=1e-14)
     tracked = track_case(model, parameter="altitude", values=np.array([12.0, 9.0, 6.0]))
     assert tracked.success and np.all(tracked.converged)
+
+
+@pytest.mark.slow
+def test_transport_wing_flutter_altitude_regression():
+    # regression of the value in docs/validation.md (no published reference: the wing is
+    # representative, its walls tuned so that mode 1 flutters at a few km)
+    from casflutter.api import build_model, flutter_case
+
+    model = build_model(CASE)
+    onsets = [p for p in flutter_case(model) if p.kind == "onset"]
+    assert len(onsets) == 1 and onsets[0].success
+    assert onsets[0].value == pytest.approx(4.038, abs=0.002)
+    assert onsets[0].frequency == pytest.approx(19.878, abs=0.005)
