@@ -385,3 +385,25 @@ def test_transport_wing_flutter_altitude_regression():
     assert len(onsets) == 1 and onsets[0].success
     assert onsets[0].value == pytest.approx(4.038, abs=0.002)
     assert onsets[0].frequency == pytest.approx(19.878, abs=0.005)
+
+
+def test_sweep_moves_static_divergence_the_classical_way():
+    # the bending-slope term of the streamwise pitch: forward sweep (wash-in) diverges far
+    # below the unswept wing, aft sweep (wash-out) does not diverge at all; a wrong sign
+    # of w' sin L would swap the two
+    from casflutter.api import build_model
+    from casflutter.stability.divergence import static_divergence
+
+    def divergence(sweep):
+        data = {"name": "d", "flight": {"speed": 100.0, "density": 1.0},
+                "structure": {**{k: v for k, v in UNIFORM.items()}, "model": "wingbox",
+                              "root_chord": 3.0, "sweep_deg": sweep, "skin_thickness": 0.003,
+                              "spar_thickness": 0.004, "elements": 10, "modes": 6},
+                "aero": {"model": "dlm", "chordwise": 4, "spanwise": 12, "frequencies": 5,
+                         "lags": 2}}
+        model = build_model(parse_case(data, "d.yaml"))
+        return static_divergence(model.system, model.basis, model.flight).dynamic_pressures
+
+    forward, straight, aft = (divergence(s) for s in (-25.0, 0.0, 25.0))
+    assert aft.size == 0
+    assert 0 < forward[0] < 0.25 * straight[0]
