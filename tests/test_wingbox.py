@@ -372,6 +372,14 @@ def test_transport_wing_on_a_coarse_lattice_tracks():
                                + wing.x_elastic_axis(dlm.strip_span), rtol=1e-14)
     tracked = track_case(model, parameter="altitude", values=np.array([12.0, 9.0, 6.0]))
     assert tracked.success and np.all(tracked.converged)
+    # the exported surface is the swept planform, moving as the interface sections do
+    from casflutter.api import surface_displacements
+
+    points, quads, modes = surface_displacements(model, chordwise=5)
+    tip = points[:, 1] == wing.semispan
+    assert points[tip, 0].min() == pytest.approx(dlm._point(wing.semispan, 0.0)[0])
+    assert np.ptp(points[tip, 0]) == pytest.approx(wing.chord(wing.semispan))
+    assert modes.shape == (model.basis.n_modes, points.shape[0]) and quads.shape[1] == 4
 
 
 @pytest.mark.slow

@@ -353,20 +353,20 @@ class WingboxBeam:
         return full[n:, n:].tocsr()
 
     def _gauss(self):
-        """Span stations (ne, 4) of the Gauss points and the shape rows there."""
+        """Span stations y (ne, 4) of the Gauss points and the shape rows there."""
         l = self.element_length
         s = (np.arange(self.elements)[:, None] + _XI[None, :]) * l
-        return s * cos(self._sweep_at(self.elastic_axis)), _shapes(_XI, l), _WQ * l
+        return s * cos(self._sweep_at(self.elastic_axis)), _shapes(_XI, l)
 
     def _integrate(self, weight, a, b):
         """Element matrices int weight(s) a_i b_j ds, (ne, 10, 10); weight (ne, 4)."""
-        return np.einsum("eq,q,qi,qj->eij", weight, self._gauss()[2], a, b)
+        return np.einsum("eq,q,qi,qj->eij", weight, _WQ * self.element_length, a, b)
 
     def structure(self) -> ParametricStructure:
         """The parameter-affine K(theta), M(theta) of this wing box (cached)."""
         if "structure" in self._cache:
             return self._cache["structure"]
-        y, N, _ = self._gauss()
+        y, N = self._gauss()
         box = self.section(y)
         sym = lambda m: m + np.swapaxes(m, 1, 2)
         k_E = (self._integrate(box.I_flap, N["ddw"], N["ddw"])
