@@ -13,7 +13,7 @@ import numpy as np
 
 from casflutter.aero.base import Interface, InterfaceDof
 from casflutter.aero.strip import StripTheory, wagner_lags
-from casflutter.case import BeamSpec, Case, TypicalSectionSpec, load_case
+from casflutter.case import BeamSpec, Case, ModalSpec, NastranSpec, TypicalSectionSpec, load_case
 from casflutter.errors import CaseError, ConvergenceError, NonPhysicalError
 from casflutter.flight import isa
 from casflutter.stability.divergence import solve_divergence
@@ -26,17 +26,48 @@ from casflutter.structure.modes import ModalBasis, normal_modes
 from casflutter.structure.section import TypicalSection
 
 __all__ = ["Model", "build_model", "build_modes", "build_structural", "build_aero", "steady_case",
+           "wing_planform", "default_route", "export_bdf", "modal_data",
+           "check_route",
            "track_case", "flutter_case", "divergence_case", "matching_note", "nondimensional",
            "surface_displacements", "export_vtk", "load_case"]
 
 
-def build_structural(spec):
-    """Structural model (BeamModel or TypicalSection) from its case section."""
+def build_structural(spec, source: str | None = None):
+    """Structural model (BeamModel, TypicalSection, FrameModel from a BDF or ModalModel
+    from modal data) from its case section. ``source`` (the case file) prefixes the
+    errors of reading an imported structure's file."""
     if isinstance(spec, BeamSpec):
         return BeamModel.from_spec(spec)
     if isinstance(spec, TypicalSectionSpec):
         return TypicalSection.from_spec(spec)
+    if isinstance(spec, (NastranSpec, ModalSpec)):
+        from casflutter.structure.frame import FrameModel
+        from casflutter.structure.modal import ModalModel
+
+        cls, key = (FrameModel, "bdf") if isinstance(spec, NastranSpec) else (ModalModel, "file")
+        try:
+            return cls.from_spec(spec)
+        except CaseError as exc:
+            if source is None or str(exc).startswith(f"{source}:"):
+                raise
+            text = str(exc)
+            where = "" if text.startswith("structure") else f"structure.{key}: "
+            raise type(exc)(f"{source}: {where}{text}") from None
     raise CaseError(f"structure: unsupported model {type(spec).__name__}")
+
+
+def wing_planform(structural) -> tuple[float, float, float, float]:
+    """``(y_root, y_tip, chord, x_ref)`` (m; x_ref aft of the leading edge) of the wing a
+    beam, NASTRAN frame or modal structure stands for: the strip/DLM planform."""
+    if isinstance(structural, BeamModel):
+        return 0.0, structural.semispan, structural.chord, structural.x_elastic_axis
+    chord = structural.chord
+    if chord is None:
+        raise CaseError("structure.chord: is required with aero strip/dlm")
+    if hasattr(structural, "span_range"):                      # FrameModel
+        y0, y1 = structural.span_range
+        return y0, y1, chord, structural.x_reference
+    return 0.0, structural.semispan, chord, structural.x_reference
 
 
 def build_aero(spec, structural):
@@ -44,10 +75,13 @@ def build_aero(spec, structural):
     if spec.model == "strip":
         options = dict(lift_slope=spec.lift_slope, compressibility=spec.compressibility,
                        tip_loss=spec.tip_loss, wagner=wagner_lags(spec.wagner))
-        if isinstance(structural, BeamModel):
-            return StripTheory.uniform_wing(structural.semispan, structural.chord,
-                                            structural.x_elastic_axis, spec.strips, **options)
-        return StripTheory.section(structural.semichord, structural.x_elastic_axis, **options)
+        if isinstance(structural, TypicalSection):
+            return StripTheory.section(structural.semichord, structural.x_elastic_axis,
+                                       **options)
+        y0, y1, chord, x_ref = wing_planform(structural)
+        edges = np.linspace(y0, y1, spec.strips + 1)
+        return StripTheory(y=0.5 * (edges[1:] + edges[:-1]), width=np.diff(edges),
+                           semichord=0.5 * chord, x_ref=x_ref, **options)
     if spec.model == "euler":
         if not isinstance(structural, TypicalSection):
             raise CaseError("aero.model: euler is available for typical_section structures only")
@@ -59,15 +93,20 @@ def build_aero(spec, structural):
                          farfield_vortex=spec.farfield_vortex, backend=spec.backend,
                          cache_dir=None if spec.cache_dir is None else str(spec.cache_dir))
     if spec.model == "dlm":
-        if not isinstance(structural, BeamModel):
+        if isinstance(structural, TypicalSection):
             raise CaseError("aero.model: dlm needs a beam structure (a wing planform)")
         from casflutter.aero.dlm import DoubletLattice, reduced_frequency_grid
+
+        y0, y1, chord, x_ref = wing_planform(structural)
+        if abs(y0) > 1e-9 * max(1.0, abs(y1)):
+            raise CaseError(f"structure.reference_grids: the doublet-lattice wing starts at "
+                            f"y = 0, the reference line at y = {y0:.4g}")
 
         k = reduced_frequency_grid(spec.k_max, spec.frequencies)
         constrain = (None if spec.constrain_k is None else
                      min(k[1:], key=lambda kk: abs(kk - spec.constrain_k)))
-        return DoubletLattice(semispan=structural.semispan, root_chord=structural.chord,
-                              x_ref=structural.elastic_axis, taper=spec.taper,
+        return DoubletLattice(semispan=y1, root_chord=chord,
+                              x_ref=x_ref / chord, taper=spec.taper,
                               sweep_deg=spec.sweep_deg, dihedral_deg=spec.dihedral_deg,
                               chordwise=spec.chordwise, spanwise=spec.spanwise,
                               reduced_frequencies=k, lags=spec.lags, constrain=constrain,
@@ -102,6 +141,10 @@ def _source(case: Case) -> str:
 def build_modes(case: Case, structural) -> ModalBasis:
     """The case's retained normal modes of a structural model built from it."""
     n_modes = getattr(case.structure, "modes", 2)
+    ndof = structural.structure().ndof
+    if n_modes > ndof:
+        raise CaseError(f"{_source(case)}: structure.modes: must be <= the free DOFs "
+                        f"({ndof}), got {n_modes}")
     try:
         return normal_modes(structural.structure(), None, n_modes,
                             damping=case.structure.damping, describe=structural.describe_modes)
@@ -113,7 +156,7 @@ def build_model(case: Case | str) -> Model:
     """Build the model of a case (a :class:`Case` or the path of a YAML file)."""
     if not isinstance(case, Case):
         case = load_case(case)
-    structural = build_structural(case.structure)
+    structural = build_structural(case.structure, _source(case))
     basis = build_modes(case, structural)
     aero = build_aero(case.aero, structural)
     flight = case.flight.condition()
@@ -135,7 +178,7 @@ def steady_case(case: Case | str):
     """The steady aerodynamic state of a case (CFD models: lift, drag, moment in .info)."""
     if not isinstance(case, Case):
         case = load_case(case)
-    aero = build_aero(case.aero, build_structural(case.structure))
+    aero = build_aero(case.aero, build_structural(case.structure, _source(case)))
     return aero.steady(case.flight.condition())
 
 
@@ -220,7 +263,19 @@ def _hopf_parameter(model: Model, crossing, flight_k):
     return wanted, flight_k.parameter(wanted), flight_k
 
 
-def flutter_case(model: Model, tracked=None, *, route: str = "2",
+def default_route(model: Model) -> str:
+    """The flutter/divergence solves' default route: "2", or "1" for modal data."""
+    return "1" if getattr(model.structural, "route_limit", None) else "2"
+
+
+def check_route(model: Model, route: str):
+    """CaseError when the structure cannot run ``route`` (modal data: route 1 only)."""
+    limit = getattr(model.structural, "route_limit", None)
+    if limit and route != "1":
+        raise CaseError(f"route: route {route} is refused: {limit}")
+
+
+def flutter_case(model: Model, tracked=None, *, route: str | None = None,
                  kinds=("onset", "offset")):
     """Hopf solves started next to every tracked change of sign of the damping.
 
@@ -229,8 +284,10 @@ def flutter_case(model: Model, tracked=None, *, route: str = "2",
     give the same point at the mean parameters and differ in their sensitivities).
     Each FlutterPoint carries the crossing's kind and unstable side.
     """
+    route = default_route(model) if route is None else route
     if route not in ("1", "2"):
         raise CaseError(f"route: the flutter solve takes route 1 or 2, not {route!r}")
+    check_route(model, route)
     tracked = track_case(model) if tracked is None else tracked
     exact = model.residual("2")
     points = []
@@ -258,11 +315,13 @@ def flutter_case(model: Model, tracked=None, *, route: str = "2",
     return points
 
 
-def divergence_case(model: Model, tracked=None, *, route: str = "2"):
+def divergence_case(model: Model, tracked=None, *, route: str | None = None):
     """Direct divergence solves (S(0) singular) at every divergence the track found,
     with d(value)/d(theta). Route "1" keeps the mean mode shapes (frequencies vary)."""
+    route = default_route(model) if route is None else route
     if route not in ("1", "2"):
         raise CaseError(f"route: the divergence solve takes route 1 or 2, not {route!r}")
+    check_route(model, route)
     tracked = track_case(model) if tracked is None else tracked
     if not tracked.divergence:
         return []
@@ -288,8 +347,11 @@ def surface_displacements(model: Model, *, chordwise: int = 9):
     if isinstance(structural, BeamModel):
         y = np.linspace(0.0, structural.semispan, structural.elements + 1)   # the nodes
         chord = structural.chord
-    else:
+    elif isinstance(structural, TypicalSection):
         y, chord = np.array([0.0, 1.0]), 2.0 * structural.semichord
+    else:
+        y0, y1, chord, _ = wing_planform(structural)
+        y = np.linspace(y0, y1, 21)
     x = np.linspace(0.0, chord, chordwise)
     X, Y = np.meshgrid(x, y, indexing="ij")                                # (nx, ny)
     points = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
@@ -324,3 +386,58 @@ def export_vtk(model: Model, out, points_flutter=(), *, phases: int = 16) -> lis
         written.append(write_phase_series(out / f"flutter_{k + 1}", points, quads, lift(u),
                                           phases=phases, scale=0.1 * span))
     return written
+
+
+def export_bdf(source, path, *, title: str | None = None):
+    """Write the structure of a case, a Model or a structural model as a NASTRAN BDF.
+
+    Beams are written as their equivalent frame (``structure.frame.beam_to_spec``: CBEAM,
+    PBEAM with NSM offsets, CONM2, CELAS2, SPC1; COUPMASS 1), NASTRAN frame models as their
+    spec. Reading the file back gives the same K and M (10 significant digits). Returns
+    the path written."""
+    from casflutter.io.nastran import write_bdf
+    from casflutter.structure.frame import FrameModel, beam_to_spec
+
+    if isinstance(source, Model):
+        structural, name = source.structural, source.case.name
+    elif isinstance(source, (Case, str)) or hasattr(source, "__fspath__"):
+        case = source if isinstance(source, Case) else load_case(source)
+        structural, name = build_structural(case.structure, _source(case)), case.name
+    else:
+        structural, name = source, type(source).__name__
+    if isinstance(structural, BeamModel):
+        spec = beam_to_spec(structural)
+    elif isinstance(structural, FrameModel):
+        spec = structural.spec
+    else:
+        raise CaseError(f"structure: BDF export is available for beam and nastran "
+                        f"structures, not {type(structural).__name__}")
+    return write_bdf(spec, path, title=title or f"casflutter {name}")
+
+
+def modal_data(model: Model):
+    """The model's retained modes as modal data (``casflutter.io.modal.ModalData``):
+    mass-normalised shapes (generalised mass 1) at the beam nodes on the elastic axis (x
+    aft of the leading edge, y, z = 0; root included) or at every grid of a NASTRAN frame
+    (basic), components T1..R3 (beam: T3 = heave, R1 = slope, R2 = nose-up twist)."""
+    from casflutter.io.modal import ModalData
+    from casflutter.structure.frame import FrameModel
+
+    structural, basis = model.structural, model.basis
+    m = basis.n_modes
+    if isinstance(structural, BeamModel):
+        y = structural.nodes
+        points = np.column_stack([np.full(y.size, structural.x_elastic_axis), y,
+                                  np.zeros(y.size)])
+        shapes = np.zeros((m, y.size, 6))
+        for col, quantity in ((2, "heave"), (3, "slope"), (4, "twist")):
+            shapes[:, :, col] = np.asarray(structural.point_matrix(y, quantity)
+                                           @ basis.phi).T
+    elif isinstance(structural, FrameModel):
+        points = structural.spec.xyz
+        shapes = np.asarray(structural.P @ basis.phi).T.reshape(m, -1, 6)
+    else:
+        raise CaseError(f"structure: modal data export is available for beam and nastran "
+                        f"structures, not {type(structural).__name__}")
+    return ModalData(frequency_hz=basis.frequency_hz.copy(), generalised_mass=np.ones(m),
+                     points=points, shapes=shapes, labels=tuple(basis.labels))

@@ -49,6 +49,11 @@ __all__ = [
     "StoreSpec",
     "SpringSpec",
     "TypicalSectionSpec",
+    "NastranSpec",
+    "ModalSpec",
+    "MODAL_ROUTE_LIMIT",
+    "NASTRAN_PARAMETER_FIELDS",
+    "parse_nastran_parameter",
     "SectionSpec",
     "StripSpec",
     "EulerSpec",
@@ -334,7 +339,7 @@ _spec = dataclasses.dataclass(frozen=True, kw_only=True)
 # Structure
 # ---------------------------------------------------------------------------------------
 
-STRUCTURE_MODELS = ("beam", "typical_section")
+STRUCTURE_MODELS = ("beam", "typical_section", "nastran", "modal")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _WITH_PARAMETERS = "<with_parameters>"
 
@@ -599,7 +604,185 @@ class TypicalSectionSpec(_ParametricSpec):
         return new
 
 
-_STRUCTURE_CLASSES = {"beam": BeamSpec, "typical_section": TypicalSectionSpec}
+# -- imported structures: NASTRAN bulk data and modal data (structure/frame.py,
+#    structure/modal.py); kept in this block ---------------------------------------------
+
+#: card -> the fields of it that can be named parameters "<field> of <CARD> <id>"
+NASTRAN_PARAMETER_FIELDS = {
+    "MAT1": ("E", "G", "rho"),
+    "PBAR": ("A", "I1", "I2", "J", "nsm"),
+    "PBEAM": ("A", "I1", "I2", "J", "nsm", "nsi"),
+    "PBARL": ("nsm",),
+    "PBEAML": ("nsm",),
+    "CONM2": ("mass", "X1", "X2", "X3"),
+    "CELAS1": ("K",),
+    "CELAS2": ("K",),
+    "CBUSH": ("K1", "K2", "K3", "K4", "K5", "K6"),
+}
+_NASTRAN_NAME = re.compile(r"^(\w+) of ([A-Z0-9]+) ([1-9][0-9]*)$")
+# bounds of the named values (units are the BDF's): moduli, section constants and masses
+# positive, densities, NSM and springs non-negative, CONM2 offsets a sanity range
+_NASTRAN_BOUNDS = {"E": Decl("float", gt=0, le=1e15), "G": Decl("float", gt=0, le=1e15),
+                   "rho": Decl("float", ge=0, le=1e6), "A": Decl("float", gt=0, le=1e12),
+                   "I1": Decl("float", gt=0, le=1e12), "I2": Decl("float", gt=0, le=1e12),
+                   "J": Decl("float", gt=0, le=1e12), "nsm": Decl("float", ge=0, le=1e9),
+                   "nsi": Decl("float", ge=0, le=1e9), "mass": Decl("float", ge=0, le=1e9),
+                   "X": Decl("float", ge=-1e6, le=1e6), "K": Decl("float", ge=0, le=1e15)}
+
+
+def parse_nastran_parameter(name) -> tuple[str, str, int]:
+    """``"E of MAT1 2"`` -> ("E", "MAT1", 2); ValueError with the reason otherwise."""
+    m = _NASTRAN_NAME.match(str(name))
+    if not m:
+        raise ValueError("must read '<field> of <CARD> <id>', e.g. 'E of MAT1 2'")
+    fld, card, ident = m.group(1), m.group(2), int(m.group(3))
+    if card not in NASTRAN_PARAMETER_FIELDS:
+        raise ValueError(f"card {card} has no parameters "
+                         f"({', '.join(NASTRAN_PARAMETER_FIELDS)})")
+    if fld not in NASTRAN_PARAMETER_FIELDS[card]:
+        raise ValueError(f"{card} has no parameter {fld!r} "
+                         f"({', '.join(NASTRAN_PARAMETER_FIELDS[card])})")
+    return fld, card, ident
+
+
+def _nastran_decl(name) -> Decl:
+    fld = parse_nastran_parameter(name)[0]
+    return _NASTRAN_BOUNDS["X" if fld.startswith("X") else "K" if fld.startswith("K")
+                           else fld]
+
+
+class _ImportedSpec(_ParametricSpec):
+    """Shared planform fields and checks of the imported structures."""
+
+    def _check(self, path, ctx):
+        pass
+
+    @classmethod
+    def _read_nested(cls, mapping, values, path, ctx):
+        pass
+
+
+@_spec
+class NastranSpec(_ImportedSpec):
+    """A NASTRAN bulk data file: frame model of CBAR/CBEAM, CONM2, CELAS, CBUSH, RBE2, SPC."""
+
+    model: ClassVar[str] = "nastran"
+
+    bdf: Path = declare("path", desc="the BDF file (relative to the case file)")
+    spc: int | None = declare("int", default=None, ge=1,
+                              desc="SPC set ID; null = case control's SPC or the only set")
+    mass_matrix: str = declare("choice", default="bdf", choices=("bdf", "lumped", "coupled"),
+                               desc="bdf = PARAM COUPMASS decides (NASTRAN's default: lumped)")
+    reference_grids: tuple[int, ...] | None = declare(
+        "int_list", default=None, ge=1,
+        desc="grid IDs of the beam-like reference line the aerodynamic interface follows "
+             "(required with aero strip/dlm)")
+    leading_edge_x: float = declare("float", default=0.0, ge=-1e6, le=1e6, units="BDF length",
+                                    desc="basic x of the aerodynamic leading edge")
+    chord: float | None = declare("float", default=None, gt=0, le=1e4, units="BDF length",
+                                  desc="aerodynamic chord (required with aero strip/dlm)")
+    modes: int = declare("int", default=6, ge=1, le=100,
+                         desc="retained modes, <= the free DOFs (checked when built)")
+    damping: float = declare("float", default=0.0, ge=0, le=1, units="-",
+                             desc="modal damping ratio")
+    named_parameters: tuple = dataclasses.field(default=(), metadata={
+        "nested": True, "desc": "mapping '<field> of <CARD> <id>' -> nominal value (null: "
+                                "the BDF's), e.g. 'E of MAT1 2', 'K4 of CBUSH 501'"})
+
+    @classmethod
+    def _read_nested(cls, mapping, values, path, ctx):
+        ppath = _join(path, "named_parameters")
+        given = _require_mapping(mapping.get("named_parameters"), ppath, ctx, allow_none=True)
+        out = []
+        for name, value in given.items():
+            key = _join(ppath, name)
+            try:
+                decl = _nastran_decl(name)
+            except ValueError as exc:
+                ctx.fail(key, str(exc))
+            if value is not None:
+                value = _check_value(decl, value, key, ctx)
+            out.append((name, value))
+        values["named_parameters"] = tuple(out)
+
+    def parameters(self) -> dict[str, float]:
+        """Named parameters: name -> nominal (NaN where the BDF holds it, read when built)."""
+        return {n: (math.nan if v is None else float(v)) for n, v in self.named_parameters}
+
+    def with_parameters(self, values: Mapping[str, float], *,
+                        source: str = _WITH_PARAMETERS) -> "NastranSpec":
+        """A new spec with named parameter values replaced (CaseError for unknown names or
+        values outside the bounds)."""
+        ctx, _path = _Ctx(source, None), "structure"
+        known = dict(self.named_parameters)
+        _unknown_parameters(values, known, ctx, _path)
+        for name, v in values.items():
+            known[name] = _check_value(_nastran_decl(name), v,
+                                       _join(_join(_path, "named_parameters"), name), ctx)
+        return dataclasses.replace(self, named_parameters=tuple(known.items()))
+
+
+@_spec
+class ModalSpec(_ImportedSpec):
+    """Modal data (frequencies, generalised masses, mode shapes at points): route 1 only."""
+
+    model: ClassVar[str] = "modal"
+
+    file: Path = declare("path", desc=".csv, .npz or .op2 (formats in docs/modal_data.md)")
+    modes: int = declare("int", default=6, ge=1, le=100,
+                         desc="retained modes, the lowest (<= the modes in the file)")
+    damping: float = declare("float", default=0.0, ge=0, le=1, units="-",
+                             desc="modal damping ratio")
+    chord: float | None = declare("float", default=None, gt=0, le=1e4, units="m",
+                                  desc="aerodynamic chord (required with aero strip/dlm)")
+    reference_axis: float = declare("float", default=0.25, gt=0, lt=1, units="chord fraction",
+                                    desc="interface reference line aft of the leading edge")
+    leading_edge_x: float = declare("float", default=0.0, ge=-1e6, le=1e6, units="m",
+                                    desc="x of the aerodynamic leading edge in the points' axes")
+    semispan: float | None = declare("float", default=None, gt=0, le=1e4, units="m",
+                                     desc="span of the aerodynamic surface from y = 0; null = "
+                                          "the largest y of the points")
+    def parameters(self) -> dict[str, float]:
+        """None: modal data are fixed (route 1 only)."""
+        return {}
+
+    def with_parameters(self, values: Mapping[str, float], *,
+                        source: str = _WITH_PARAMETERS) -> "ModalSpec":
+        if values:
+            _Ctx(source, None).fail("structure", MODAL_ROUTE_LIMIT)
+        return self
+
+
+#: why a modal structure runs route 1 only (the one-line reason every refusal gives)
+MODAL_ROUTE_LIMIT = ("modal data have no structural parameters (frequencies and shapes are "
+                     "fixed data): only route 1 without uncertain structural parameters is "
+                     "available")
+
+
+def _check_imported(structure, aero, uncertain_items, ctx):
+    """Load-time rules of the imported structures (called from parse_case)."""
+    if not isinstance(structure, (NastranSpec, ModalSpec)):
+        return
+    if isinstance(structure, ModalSpec) and uncertain_items:
+        ctx.fail("uncertain", MODAL_ROUTE_LIMIT)
+    if isinstance(structure, NastranSpec):
+        nominal = dict(structure.named_parameters)
+        for i, item in enumerate(uncertain_items or ()):
+            name = item.get("parameter") if isinstance(item, Mapping) else None
+            if name in nominal and nominal[name] is None:
+                ctx.fail(_join(_join("uncertain", i), "parameter"),
+                         f"give the nominal value of {name!r} in structure.named_parameters (null "
+                         f"takes it from the BDF, which is read only when the model is built)")
+    if isinstance(aero, (StripSpec, DlmSpec)):
+        if structure.chord is None:
+            ctx.fail("structure.chord", f"is required with aero.model {aero.model}")
+        if isinstance(structure, NastranSpec) and structure.reference_grids is None:
+            ctx.fail("structure.reference_grids", f"is required with aero.model {aero.model} "
+                                                  f"(grid IDs of a beam-like reference line)")
+
+
+_STRUCTURE_CLASSES = {"beam": BeamSpec, "typical_section": TypicalSectionSpec,
+                      "nastran": NastranSpec, "modal": ModalSpec}
 
 
 def _read_structure(mapping, path, ctx):
@@ -1127,7 +1310,8 @@ class Case(_Spec):
 
     name: str = declare("str", desc="case name")
     description: str = declare("str", default="", desc="free text")
-    structure: BeamSpec | TypicalSectionSpec = nested("structural model", required=True)
+    structure: BeamSpec | TypicalSectionSpec | NastranSpec | ModalSpec = nested(
+        "structural model", required=True)
     aero: StripSpec | EulerSpec | DlmSpec = nested("aerodynamic model", required=True)
     flight: FlightSpec = nested("flight condition and sweep", required=True)
     uncertain: tuple[UncertainSpec, ...] = dataclasses.field(
@@ -1190,6 +1374,7 @@ def parse_case(mapping, source: str = "<string>", *, base_dir=None) -> Case:
     aero = _read_aero(mapping["aero"], "aero", ctx)
     flight = _read_flight(mapping["flight"], "flight", ctx)
     _check_models(structure, aero, flight, ctx)
+    _check_imported(structure, aero, mapping.get("uncertain"), ctx)
     decls = _parameter_decls(structure)
     uncertain = _read_uncertain(mapping.get("uncertain"), structure, decls, "uncertain", ctx)
     correlation = _read_correlation(mapping.get("correlation"), uncertain, "correlation", ctx)
@@ -1227,7 +1412,7 @@ def _check_models(structure, aero, flight, ctx):
             ctx.fail("flight.mach", f"must be within (0, 1) for compressibility "
                                     f"prandtl_glauert, got {mach:g}")
     elif isinstance(aero, DlmSpec):
-        if not isinstance(structure, BeamSpec):
+        if not isinstance(structure, (BeamSpec, NastranSpec, ModalSpec)):
             ctx.fail("aero.model", "dlm needs a beam structure (a wing planform)")
         if mach >= 1:
             ctx.fail("flight.mach", f"must be < 1 for the doublet lattice (subsonic kernel), "
@@ -1241,6 +1426,8 @@ def _parameter_decls(structure) -> dict[str, Decl]:
             out.update({f"store.{n}": d for n, d in _decls(StoreSpec).items() if d.parameter})
         for sp in structure.springs:
             out[f"springs.{sp.name}.stiffness"] = _decls(SpringSpec)["stiffness"]
+    if isinstance(structure, NastranSpec):
+        out.update({n: _nastran_decl(n) for n, _ in structure.named_parameters})
     return out
 
 
@@ -1400,6 +1587,7 @@ _SCHEMA_SECTIONS = (
     ("", "Case"), ("structure (model: beam)", "BeamSpec"), ("structure.store", "StoreSpec"),
     ("structure.springs.<name>", "SpringSpec"),
     ("structure (model: typical_section)", "TypicalSectionSpec"),
+    ("structure (model: nastran)", "NastranSpec"), ("structure (model: modal)", "ModalSpec"),
     ("aero (model: strip)", "StripSpec"), ("aero.section", "SectionSpec"),
     ("aero (model: euler)", "EulerSpec"), ("aero (model: dlm)", "DlmSpec"),
     ("flight", "FlightSpec"), ("flight.sweep", "SweepSpec"),

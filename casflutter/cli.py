@@ -143,7 +143,7 @@ def cmd_check(args):
     from casflutter.api import build_modes, build_structural
 
     case = _check_output_dir(args.case, None)
-    structural = build_structural(case.structure)
+    structural = build_structural(case.structure, str(case.source_path or args.case))
     basis = build_modes(case, structural)
     aero = case.aero
     if aero.model == "strip":
@@ -231,6 +231,8 @@ def cmd_track(args):
                _save(plotting.damping_frequency(tracked), out / "damping_frequency.png"),
                _save(plotting.root_locus(tracked), out / "root_locus.png"),
                _save(plotting.vg_plot(tracked), out / "vg.png")]
+    if args.hdf5:
+        written.append(tracked.write_hdf5(out / "track.h5"))
     print("wrote " + ", ".join(str(p) for p in written))
     if not tracked.success:
         print(f"casflutter: solver failed: tracking: {tracked.message}", file=sys.stderr)
@@ -270,10 +272,24 @@ def cmd_export(args):
     return 0
 
 
+def cmd_bdf(args):
+    from casflutter.api import export_bdf
+    from casflutter.case import load_case
+
+    case = load_case(args.case)
+    path = Path(args.output) if args.output else (
+        case.analyses.output.directory / f"{case.name}.bdf")
+    written = export_bdf(case, path)
+    print(f"wrote {written}")
+    return 0
+
+
 def cmd_flutter(args):
-    from casflutter.api import build_model, divergence_case, flutter_case
+    from casflutter.api import build_model, check_route, divergence_case, flutter_case
 
     model = build_model(_check_output_dir(args.case, args.out))
+    if args.route is not None:
+        check_route(model, args.route)
     out = _output_dir(model, args.out)
     tracked = _track(model, "exact")
     print(tracked.summary(crossings=False))
@@ -367,6 +383,11 @@ def cmd_uq(args):
     from casflutter.uq.progress import ProgressReporter
 
     case = _check_output_dir(args.case, args.out)
+    if getattr(case.structure, "model", "") == "modal":
+        from casflutter.case import MODAL_ROUTE_LIMIT
+
+        raise CaseError(f"{case.source_path or args.case}: uq: {MODAL_ROUTE_LIMIT}; nothing "
+                        f"to propagate (use track or flutter)")
     settings = case.analyses.uq
     method = args.method or settings.method
     route_arg = args.route or settings.route
@@ -378,6 +399,8 @@ def cmd_uq(args):
         if given and method not in ("montecarlo", "sobol"):
             raise CaseError(f"{flag}: applies to --method montecarlo and sobol only "
                             f"(method is {method!r})")
+    if args.hdf5 and method != "montecarlo":
+        raise CaseError(f"--hdf5: applies to --method montecarlo only (method is {method!r})")
     if not case.uncertain:
         raise CaseError(f"{case.source_path}: uncertain: the case declares no uncertain "
                         "parameters")
@@ -455,6 +478,8 @@ def cmd_uq(args):
                                  progress=ProgressReporter(sys.stderr),
                                  builder=build_model)
             print(result.summary())
+            if args.hdf5:
+                print(f"wrote {result.write_hdf5(out / f'montecarlo_route{route}.h5')}")
             if result.n_failed:
                 status = 1
         elif method == "sobol":
@@ -621,13 +646,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("track", help="damping and frequency along the flight sweep")
     p.add_argument("case")
     p.add_argument("--method", choices=("exact", "chord", "series"), default="exact")
+    p.add_argument("--hdf5", action="store_true",
+                   help="also write track.h5 (h5py) next to the JSON/CSV")
     p.add_argument("--out")
     p.set_defaults(func=cmd_track)
 
     p = sub.add_parser("flutter", help="direct (Hopf) flutter solve with sensitivities")
     p.add_argument("case")
-    p.add_argument("--route", choices=("1", "2"), default="2",
-                   help="1: frequencies vary (mean shapes, series); 2: shapes vary too")
+    p.add_argument("--route", choices=("1", "2"),
+                   help="1: frequencies vary (mean shapes, series); 2: shapes vary too "
+                        "(the default; modal data: 1)")
     p.add_argument("--out")
     p.set_defaults(func=cmd_flutter)
 
@@ -637,6 +665,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frames per period of a flutter mode (4..360)")
     p.add_argument("--out")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("bdf", help="the structure as a NASTRAN bulk data file (beam, nastran)")
+    p.add_argument("case")
+    p.add_argument("--output", help="file to write (default: <output folder>/<name>.bdf)")
+    p.set_defaults(func=cmd_bdf)
 
     p = sub.add_parser("uq", help="uncertainty propagation")
     p.add_argument("case")
@@ -653,6 +686,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="montecarlo: continue the stored run of the same design")
     p.add_argument("--workers", type=_integer(1, 256),
                    help="montecarlo: worker processes (default 1)")
+    p.add_argument("--hdf5", action="store_true",
+                   help="montecarlo: also write montecarlo_route<r>.h5 (h5py)")
     p.add_argument("--out")
     p.set_defaults(func=cmd_uq)
     return parser

@@ -225,6 +225,13 @@ class Track(Result):
             lines.append(f"  no change of sign of the damping and no divergence {where}")
         return "\n".join(lines)
 
+    def write_hdf5(self, path):
+        """The track as HDF5 (h5py, extra ``casflutter[hdf5]``): arrays as datasets,
+        crossings as JSON (``casflutter.io.hdf5``). Returns the path."""
+        from casflutter.io.hdf5 import write_result
+
+        return write_result(path, self)
+
     def write_csv(self, path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -235,6 +235,8 @@ def test_montecarlo_refuses_interval_parameters_before_the_run(tmp_path, capsys)
 
 @pytest.mark.parametrize("case", sorted(p.name for p in CASES.glob("*.yaml")))
 def test_check_accepts_every_shipped_case(case, capsys):
+    if "structure:\n  model: nastran" in (CASES / case).read_text():
+        pytest.importorskip("pyNastran")      # the extra that reads BDF files
     assert main(["check", str(CASES / case)]) == 0
     assert "valid case" in capsys.readouterr().out
 

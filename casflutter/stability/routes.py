@@ -104,7 +104,8 @@ class Route:
     resolvent: str          # "series" or "exact"
 
     def check(self, model) -> None:
-        """Raise RouteNotAvailableError if the model's aerodynamics cannot run this route."""
+        """Raise RouteNotAvailableError if the model cannot run this route."""
+        _check_structure(self, model)
 
     def mean_state(self, model, flight=None, **kwargs) -> MeanState:
         """The mean solution this route is warm-started from (see :func:`mean_state`)."""
@@ -151,9 +152,17 @@ class Route:
                            on_failure=on_failure)
 
 
+def _check_structure(route, model) -> None:
+    """Structures without parameters (modal data) run route 1 only: they say why."""
+    limit = getattr(getattr(model, "structural", None), "route_limit", None)
+    if limit and route.name != "1":
+        raise RouteNotAvailableError(f"route {route.name}: {limit}")
+
+
 @dataclass(frozen=True)
 class _Route3(Route):
     def check(self, model) -> None:
+        _check_structure(self, model)
         aero = model.aero
         if not getattr(aero, "supports_route3", False):
             kind = type(aero).__name__

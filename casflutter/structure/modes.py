@@ -92,8 +92,10 @@ def normal_modes(structure, theta=None, n_modes: int = 6, *, damping: float = 0.
     try:
         lam, vec = sla.eigh(K, M, subset_by_index=[0, n_window - 1])
     except sla.LinAlgError:
-        named = ", ".join(f"{k}={v:.6g}" for k, v in zip(structure.names, theta))
-        raise NonPhysicalError(f"mass matrix not positive definite at {named}") from None
+        lam, vec = _massless_dofs(K, M, n_window)
+        if lam is None:
+            named = ", ".join(f"{k}={v:.6g}" for k, v in zip(structure.names, theta))
+            raise NonPhysicalError(f"mass matrix not positive definite at {named}") from None
     if reference is None:
         keep = np.arange(n_modes)
         vec = vec[:, keep]
@@ -120,6 +122,26 @@ def normal_modes(structure, theta=None, n_modes: int = 6, *, damping: float = 0.
     labels = tuple(describe(vec, theta)) if describe is not None else ()
     return ModalBasis(omega=omega, phi=vec, damping=np.full(omega.size, float(damping)),
                       theta=theta, labels=labels)
+
+
+def _massless_dofs(K, M, n_window):
+    """Lowest modes when M is only semi-definite (massless DOFs: NASTRAN's lumped mass
+    leaves bar rotations without inertia), from the inverse problem M x = mu K x with K
+    positive definite, omega^2 = 1/mu over the largest mu. (None, None) when M is
+    indefinite or K is not positive definite."""
+    scale = float(np.max(np.abs(M))) if M.size else 0.0
+    if scale == 0.0 or np.linalg.eigvalsh(M).min() < -1e-12 * scale:
+        return None, None
+    n = K.shape[0]
+    try:
+        mu, vec = sla.eigh(M, K, subset_by_index=[n - n_window, n - 1])
+    except sla.LinAlgError:
+        return None, None
+    mu, vec = mu[::-1], vec[:, ::-1]
+    if mu[-1] <= 0:
+        return None, None
+    vec = vec / np.sqrt(np.einsum("im,im->m", vec, M @ vec))
+    return 1.0 / mu, vec
 
 
 def _refine(K, M, vec, lam):

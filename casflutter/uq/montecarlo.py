@@ -66,6 +66,12 @@ class MonteCarloResult:
     def n(self) -> int:
         return int(self.values.size)
 
+    def write_hdf5(self, path):
+        """The samples as HDF5 (h5py, extra ``casflutter[hdf5]``). Returns the path."""
+        from casflutter.io.hdf5 import write_result
+
+        return write_result(path, self)
+
     def summary(self) -> str:
         return (f"Monte Carlo, route {self.route}, {self.quantity} of mode {self.mode}: "
                 f"{self.n} samples ({self.method}, seed {self.seed}), {self.n_converged} "
