@@ -329,3 +329,109 @@ def test_goland_nastran_case_matches_the_beam_case():
     # sensitivities: name -> (d value, d omega)
     assert np.allclose(bdf.sensitivities["E of MAT1 1"],
                        np.asarray(beam.sensitivities["EI"]) * I1, rtol=1e-6)
+
+
+def _all_cards_spec():
+    """A small frame with every card the writer knows: PBAR with shear factors, PBEAM with
+    an NSM offset, PBARL BOX/TUBE/BAR, CONM2 with inertia, CELAS2, CBUSH, RBE2, SPC1."""
+    xs = np.linspace(0.0, 3.0, 7)
+    grids = np.arange(1, 9)
+    xyz = np.vstack([np.column_stack([xs, 0.1 * xs, 0.0 * xs]), [[3.0, 0.8, 0.2]]])
+    bars = []
+    pids = [1, 2, 3, 4, 5, 1]
+    for i in range(6):
+        bars.append(Bar(i + 1, "CBEAM" if pids[i] == 2 else "CBAR", pids[i], i + 1, i + 2,
+                        (0.0, 0.3, 1.0)))
+    sections = {
+        1: Section(1, "PBAR", 1, A=2e-3, I1=3e-7, I2=2e-7, J=4e-7, nsm=0.5, shear=(0.8, 0.7)),
+        2: Section(2, "PBEAM", 1, A=1.5e-3, I1=2e-7, I2=1e-7, J=2.5e-7, nsm=1.0,
+                   nsm_offset=(0.01, -0.02), nsi=0.003),
+        3: Section(3, "PBARL", 1, *section_properties("BOX", [0.06, 0.04, 0.004, 0.003]),
+                   shape="BOX", dims=(0.06, 0.04, 0.004, 0.003)),
+        4: Section(4, "PBARL", 1, *section_properties("TUBE", [0.03, 0.025]), shape="TUBE",
+                   dims=(0.03, 0.025)),
+        5: Section(5, "PBARL", 1, *section_properties("BAR", [0.05, 0.02]), shape="BAR",
+                   dims=(0.05, 0.02)),
+    }
+    return NastranSpec(
+        grids=grids, xyz=xyz, bars=tuple(bars), sections=sections,
+        materials={1: Material(1, 7.0e10, 2.6e10, 2700.0)},
+        masses=(Conm2(11, 8, 2.5, (0.05, 0.0, -0.1), (0.01, 0.001, 0.02, 0.0, 0.002, 0.03)),),
+        springs=(Spring(21, "CELAS2", 5.0e4, 4, 3), Spring(22, "CELAS2", 2.0e3, 5, 5, 3, 5)),
+        bushes=(Bush(31, 31, 7, 0, (1e6, 2e6, 3e6, 1e4, 2e4, 3e4)),),
+        rbe2=(Rbe2(41, 7, "123456", (8,)),), spc={1: "123456"}, coupled_mass=True)
+
+
+def test_every_card_round_trips_through_a_bdf(tmp_path):
+    """write_bdf -> pyNastran -> read_bdf gives the same model: spec fields and the 8
+    lowest frequencies (1e-9)."""
+    pytest.importorskip("pyNastran")
+    from casflutter.io.nastran import read_bdf
+
+    spec = _all_cards_spec()
+    back = read_bdf(write_bdf(spec, tmp_path / "all.bdf"))
+    assert back.sections[2].nsm_offset == pytest.approx((0.01, -0.02))
+    assert back.sections[1].shear == pytest.approx((0.8, 0.7))
+    assert back.sections[3].J == pytest.approx(spec.sections[3].J)
+    assert back.bushes[0].k == pytest.approx(spec.bushes[0].k)
+    assert back.rbe2 == spec.rbe2 and back.spc == spec.spc and back.coupled_mass
+    f1 = normal_modes(FrameModel(spec).structure(), None, 8).omega
+    f2 = normal_modes(FrameModel(back).structure(), None, 8).omega
+    assert np.allclose(f1, f2, rtol=1e-9)
+
+
+def _small(*fields):
+    """One small-field card line: 8-character fields."""
+    return f"{fields[0]:<8s}" + "".join(f"{'' if f is None else f:>8}" for f in fields[1:])
+
+
+SMALL_FIELD = "\n".join([
+    "SOL 103", "CEND", "SPC = 3", "BEGIN BULK",
+    _small("GRID", 1, 0, "0.0", "0.0", "0.0"),
+    _small("GRID", 2, 0, "1.0", "0.0", "0.0"),
+    _small("GRID", 3, 0, "2.0", "0.0", "0.0", 0, 56),
+    _small("GRID", 4, 0, "2.0", "0.0", "0.0"),
+    _small("CBAR", 10, 20, 1, 2, "0.0", "0.0", "1.0"),
+    _small("CBAR", 11, 21, 2, 3, "0.0", "0.0", "1.0"),
+    _small("PBARL", 20, 30, None, "TUBE"),
+    _small("", "0.05", "0.04"),
+    _small("PBAR", 21, 30, "0.002", "1.0-6", "2.0-6", "3.0-6"),
+    _small("MAT1", 30, "7.0+10", "2.6+10", None, "2700.0"),
+    _small("CELAS1", 40, 41, 3, 3, 4, 3),
+    _small("PELAS", 41, "1.0+5"),
+    _small("CBUSH", 50, 51, 4),
+    _small("PBUSH", 51, "K", "1.0+6", "1.0+6", "1.0+6", "1.0+4", "1.0+4", "1.0+4"),
+    _small("CONM2", 60, 4, None, "3.0"),
+    _small("SPCADD", 3, 1, 2),
+    _small("SPC1", 1, 123456, 1),
+    _small("SPC1", 2, 12, 3),
+    _small("CQUAD4", 70, 80, 1, 2, 3, 4),
+    _small("PSHELL", 80, 30, "0.01"),
+    "ENDDATA", ""])
+
+
+def test_small_field_cards_map_to_the_spec(tmp_path):
+    """A hand-written small-field BDF: PBARL TUBE, PBAR, CELAS1/PELAS, CBUSH/PBUSH, SPCADD of
+    SPC1s plus a GRID PS field, CQUAD4/PSHELL (read, refused at assembly)."""
+    pytest.importorskip("pyNastran")
+    from casflutter.io.nastran import read_bdf
+
+    path = tmp_path / "small.bdf"
+    path.write_text(SMALL_FIELD)
+    spec = read_bdf(path)
+    assert spec.spc == {1: "123456", 3: "1256"}
+    assert spec.springs[0] == Spring(40, "CELAS1", 1e5, 3, 3, 4, 3, pid=41)
+    assert spec.bushes[0].k == (1e6, 1e6, 1e6, 1e4, 1e4, 1e4) and spec.bushes[0].gb == 0
+    A, I1, _, J = section_properties("TUBE", [0.05, 0.04])
+    assert (spec.sections[20].A, spec.sections[20].J) == pytest.approx((A, J))
+    assert spec.shells == (Shell(70, "CQUAD4", 80, (1, 2, 3, 4)),)
+    with pytest.raises(CaseError, match="CQUAD4 elements are not supported yet"):
+        FrameModel(spec).structure()
+    # without the shell the model assembles; the CELAS1 couples grid 3 to the CBUSH grid
+    import dataclasses
+
+    model = FrameModel(dataclasses.replace(spec, shells=()),
+                       parameters_wanted={"K of CELAS1 40": None, "K1 of CBUSH 50": 2e6})
+    structure = model.structure()
+    assert structure.parameters == {"K of CELAS1 40": 1e5, "K1 of CBUSH 50": 2e6}
+    assert normal_modes(structure, None, 4).omega[0] > 0
