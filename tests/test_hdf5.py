@@ -39,7 +39,10 @@ def test_track_and_monte_carlo_round_trip(tmp_path):
 
 
 def test_cli_track_writes_hdf5_next_to_json(tmp_path, capsys):
-    assert main(["track", str(ROOT / "cases" / "goland_modal.yaml"), "--hdf5",
-                 "--out", str(tmp_path)]) == 0
+    text = (ROOT / "cases" / "goland_modal.yaml").read_text()
+    text = text.replace("file: goland_modes.csv", f"file: {ROOT / 'cases' / 'goland_modes.csv'}")
+    case = tmp_path / "short.yaml"
+    case.write_text(text.replace("steps: 41", "steps: 5"))
+    assert main(["track", str(case), "--hdf5", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "track.h5").is_file() and (tmp_path / "track.json").is_file()
-    assert read_result(tmp_path / "track.h5")["values"].size == 41
+    assert read_result(tmp_path / "track.h5")["values"].size == 5

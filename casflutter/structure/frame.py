@@ -308,67 +308,117 @@ class FrameModel:
         return stiff, mass, kinds
 
     def _point_terms(self, n_full):
-        """CONM2 mass terms and CELAS/CBUSH stiffness terms."""
+        """CONM2 mass terms and CELAS/CBUSH stiffness terms.
+
+        Masses and springs with no named parameter are assembled together, vectorised, as
+        one constant term each; a CONM2 with a named field gets the terms of its expansion
+        m [[I, -S(r)], [S(r), |r|^2 I - r r^T]] (S(r) a = r x a) in m, m r_i, m r_i r_j.
+        """
         s, wt = self.spec, self.spec.wtmass
         stiff, mass, kinds = [], [], []
 
-        def block(grid, matrix):
-            d = 6 * self._row(grid) + np.arange(6)
-            return sp.csr_matrix((matrix.ravel(), (np.repeat(d, 6), np.tile(d, 6))),
-                                 shape=(n_full, n_full))
+        def blocks(rows, matrices):
+            """Sum of (k, 6, 6) blocks on the six DOFs of grid rows (k,)."""
+            d = 6 * np.asarray(rows)[:, None] + np.arange(6)
+            r = np.broadcast_to(d[:, :, None], matrices.shape).ravel()
+            c = np.broadcast_to(d[:, None, :], matrices.shape).ravel()
+            return sp.csr_matrix((matrices.ravel(), (r, c)), shape=(n_full, n_full))
 
-        for c in s.masses:
-            name = lambda f, eid=c.eid: f"{f} of CONM2 {eid}"
-            m = lambda p, name=name: self._value(p, name("mass"))
-            x = [lambda p, i=i, name=name: self._value(p, name(f"X{i + 1}")) for i in range(3)]
-            e = np.eye(3)
-            base = np.zeros((6, 6))
-            base[:3, :3] = np.eye(3)
-            mass.append(AffineTerm(lambda p, m=m: wt * m(p), block(c.grid, base)))
-            for i in range(3):                # m r_i coupling of translations and rotations
-                lin = np.zeros((6, 6))
-                lin[:3, 3:] = -_skew(e[i])
-                lin[3:, :3] = _skew(e[i])
-                mass.append(AffineTerm(lambda p, m=m, xi=x[i]: wt * m(p) * xi(p),
-                                       block(c.grid, lin)))
-            for i in range(3):                # m r_i r_j rotational inertia of the offset
-                for j in range(i, 3):
-                    quad = np.zeros((6, 6))
-                    b_ij = (i == j) * np.eye(3) - np.outer(e[j], e[i])
-                    quad[3:, 3:] = b_ij + b_ij.T if i != j else b_ij
-                    mass.append(AffineTerm(lambda p, m=m, xi=x[i], xj=x[j]:
-                                           wt * m(p) * xi(p) * xj(p), block(c.grid, quad)))
-            i11, i21, i22, i31, i32, i33 = c.inertia
-            if any(c.inertia):
-                inertia = np.zeros((6, 6))
-                inertia[3:, 3:] = [[i11, -i21, -i31], [-i21, i22, -i32], [-i31, -i32, i33]]
-                mass.append(AffineTerm(lambda p: wt, block(c.grid, inertia)))
+        named = lambda eid: any(f"{f} of CONM2 {eid}" in self.parameters_wanted
+                                for f in ("mass", "X1", "X2", "X3"))
+        if s.masses:
+            rows = np.array([self._row(c.grid) for c in s.masses])
+            m = np.array([c.mass for c in s.masses])
+            r = np.array([c.offset for c in s.masses], float)
+            i11, i21, i22, i31, i32, i33 = np.array([c.inertia for c in s.masses], float).T
+            skew = np.zeros((len(m), 3, 3))
+            skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+            skew -= skew.transpose(0, 2, 1)
+            tensor = np.stack([np.stack([i11, -i21, -i31], -1), np.stack([-i21, i22, -i32], -1),
+                               np.stack([-i31, -i32, i33], -1)], 1)
+            full = np.zeros((len(m), 6, 6))
+            full[:, :3, :3] = m[:, None, None] * np.eye(3)
+            full[:, :3, 3:] = -m[:, None, None] * skew
+            full[:, 3:, :3] = m[:, None, None] * skew
+            full[:, 3:, 3:] = (m[:, None, None] * (np.einsum("ki,ki->k", r, r)[:, None, None]
+                                                  * np.eye(3) - np.einsum("ki,kj->kij", r, r))
+                               + tensor)
+            is_named = np.array([named(c.eid) for c in s.masses])
+            if (~is_named).any():
+                mass.append(AffineTerm(lambda p: wt, blocks(rows[~is_named],
+                                                            full[~is_named])))
+            for k in np.flatnonzero(is_named):
+                mass += self._conm2_terms(s.masses[k], int(rows[k]), tensor[k], blocks, wt)
 
-        def spring(g1, c1, g2, c2):
-            rows = []
-            for g, comp, sign in ((g1, c1, 1.0), (g2, c2, -1.0)):
-                if g:
-                    rows.append((6 * self._row(g) + comp - 1, sign))
-            idx = np.array([r for r, _ in rows])
-            sgn = np.array([s_ for _, s_ in rows])
-            return sp.csr_matrix((np.outer(sgn, sgn).ravel(),
-                                  (np.repeat(idx, len(idx)), np.tile(idx, len(idx)))),
-                                 shape=(n_full, n_full))
-
+        # every scalar spring as (name, k, full DOF a, full DOF b or -1 for ground)
+        springs = []
         for k in s.springs:
             if not k.c1:
                 self._fail("bdf", f"{k.card} {k.eid}: scalar points are not supported")
-            stiff.append(AffineTerm(lambda p, n=f"K of {k.card} {k.eid}": self._value(p, n),
-                                    spring(k.g1, k.c1, k.g2, k.c2 if k.g2 else 0)))
-            kinds.append("spring")
-        for b in s.bushes:
+            b = 6 * self._row(k.g2) + k.c2 - 1 if k.g2 else -1
+            springs.append((f"K of {k.card} {k.eid}", k.k, 6 * self._row(k.g1) + k.c1 - 1, b))
+        for bush in s.bushes:
             for i in range(6):
-                if b.k[i] or f"K{i + 1} of CBUSH {b.eid}" in self.parameters_wanted:
-                    stiff.append(AffineTerm(
-                        lambda p, n=f"K{i + 1} of CBUSH {b.eid}": self._value(p, n),
-                        spring(b.ga, i + 1, b.gb, i + 1)))
-                    kinds.append("spring")
+                name = f"K{i + 1} of CBUSH {bush.eid}"
+                if bush.k[i] or name in self.parameters_wanted:
+                    b = 6 * self._row(bush.gb) + i if bush.gb else -1
+                    springs.append((name, bush.k[i], 6 * self._row(bush.ga) + i, b))
+        if springs:
+            names = [x[0] for x in springs]
+            k = np.array([x[1] for x in springs], float)
+            a = np.array([x[2] for x in springs])
+            b = np.array([x[3] for x in springs])
+            grounded = b < 0
+            b = np.where(grounded, a, b)
+            is_named = np.array([n in self.parameters_wanted for n in names])
+
+            def matrix(sel, scale):
+                # k (e_a - e_b)(e_a - e_b)^T; a grounded spring keeps only the (a, a) entry
+                one = np.where(grounded[sel], 0.0, 1.0)
+                rows = np.concatenate([a[sel], b[sel], a[sel], b[sel]])
+                cols = np.concatenate([a[sel], b[sel], b[sel], a[sel]])
+                vals = np.concatenate([scale[sel], scale[sel] * one, -scale[sel] * one,
+                                       -scale[sel] * one])
+                return sp.csr_matrix((vals, (rows, cols)), shape=(n_full, n_full))
+
+            if (~is_named).any():
+                stiff.append(AffineTerm(lambda p: 1.0, matrix(~is_named, k)))
+                kinds.append("spring")
+            for i in np.flatnonzero(is_named):
+                sel = np.zeros(len(k), bool)
+                sel[i] = True
+                stiff.append(AffineTerm(lambda p, n=names[i]: self._value(p, n),
+                                        matrix(sel, np.ones(len(k)))))
+                kinds.append("spring")
         return stiff, mass, kinds
+
+    def _conm2_terms(self, c, row, tensor, blocks, wt):
+        """The terms of one CONM2 with named fields (mass, offsets X1..X3)."""
+        name = lambda f: f"{f} of CONM2 {c.eid}"
+        m = lambda p: self._value(p, name("mass"))
+        x = [lambda p, i=i: self._value(p, name(f"X{i + 1}")) for i in range(3)]
+        e = np.eye(3)
+        one = lambda matrix: blocks([row], matrix[None])
+        base = np.zeros((6, 6))
+        base[:3, :3] = np.eye(3)
+        terms = [AffineTerm(lambda p: wt * m(p), one(base))]
+        for i in range(3):                        # m r_i: translation-rotation coupling
+            lin = np.zeros((6, 6))
+            lin[:3, 3:] = -_skew(e[i])
+            lin[3:, :3] = _skew(e[i])
+            terms.append(AffineTerm(lambda p, xi=x[i]: wt * m(p) * xi(p), one(lin)))
+        for i in range(3):                        # m r_i r_j: inertia of the offset mass
+            for j in range(i, 3):
+                quad = np.zeros((6, 6))
+                b_ij = (i == j) * np.eye(3) - np.outer(e[j], e[i])
+                quad[3:, 3:] = b_ij + b_ij.T if i != j else b_ij
+                terms.append(AffineTerm(lambda p, xi=x[i], xj=x[j]: wt * m(p) * xi(p) * xj(p),
+                                        one(quad)))
+        if np.any(tensor):
+            inertia = np.zeros((6, 6))
+            inertia[3:, 3:] = tensor
+            terms.append(AffineTerm(lambda p: wt, one(inertia)))
+        return terms
 
     def _reduction(self, n_full, stiffness_pattern):
         """P (n_full, n_free): RBE2 elimination, SPCs and AUTOSPC; and the free DOFs."""
