@@ -447,10 +447,10 @@ class FrameModel:
                     cols += list(6 * n + nz)
                     vals += list(rigid[int(c) - 1, nz])
         dep = np.array(sorted(dependent), dtype=int)
-        T = sp.identity(n_full, format="lil")
-        for d in dep:
-            T[d, d] = 0.0
-        T = T.tocsr() + sp.csr_matrix((vals, (rows, cols)), shape=(n_full, n_full))
+        independent = np.ones(n_full)
+        independent[dep] = 0.0
+        T = (sp.diags(independent) + sp.csr_matrix((vals, (rows, cols)),
+                                                   shape=(n_full, n_full))).tocsr()
         for _ in range(20):                  # chains: a dependent DOF driving another
             if dep.size == 0 or T[:, dep].nnz == 0:
                 break
