@@ -1,0 +1,313 @@
+"""Plate/shell structures: patch tests, Leissa's plate frequencies, connections, symmetry,
+interface transfer and differentiable modes (casflutter.structure.plate, shell)."""
+
+import time
+
+import casadi as ca
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+from casflutter.aero.base import Interface
+from casflutter.structure.connections import LumpedMass, RigidLink, Spring6
+from casflutter.structure.modes import ModeMap, normal_modes
+from casflutter.structure.plate import (Planform, PlateMesh, PlateModel, PlatePoint,
+                                        PlateRegion, mesh_planform, mirror_mesh,
+                                        rectangle_mesh)
+from casflutter.structure.shell import Material
+
+ALU = Material.isotropic(70e9, 0.3, 2700.0)
+ORTHO = Material(E1=130e9, E2=9e9, nu12=0.3, G12=5e9, G13=5e9, G23=3e9, density=1600.0)
+
+
+def _with_triangles(mesh, elements):
+    """The mesh with the quads ``elements`` split into two collapsed-quad triangles."""
+    quads = [q for i, q in enumerate(mesh.elements) if i not in elements]
+    region = [r for i, r in enumerate(mesh.region) if i not in elements]
+    for i in elements:
+        n0, n1, n2, n3 = mesh.elements[i]
+        quads += [[n0, n1, n2, n2], [n0, n2, n3, n3]]
+        region += [mesh.region[i]] * 2
+    return PlateMesh(nodes=mesh.nodes, elements=np.array(quads), region=np.array(region),
+                     region_names=mesh.region_names)
+
+
+def _sparse_modes(model, k):
+    K, M = model.sparse_matrices()
+    lam = spla.eigsh(K, k, M, sigma=0, which="LM", tol=1e-14)[0]
+    return np.sort(lam)
+
+
+# -- patch tests --------------------------------------------------------------------------
+@pytest.mark.parametrize("material", [ALU, ORTHO], ids=["isotropic", "orthotropic"])
+def test_patch_constant_curvature_and_membrane_strain(material):
+    """Boundary nodes take an exact state of constant curvature and membrane strain (zero
+    transverse shear and drilling strain); the free interior nodes of a distorted mesh
+    with two triangles must reproduce it, and the strain energy must be exact."""
+    a, b, t = 2.0, 1.5, 0.05
+    mesh = _with_triangles(rectangle_mesh(a, b, 4, 3, distort=0.35, seed=3), [5])
+    model = PlateModel(mesh, (PlateRegion("plate", material, t),))
+    x, y = mesh.nodes.T
+    A, B, C = 0.3, -0.2, 0.15                     # w = (A x^2 + B y^2 + C x y) / 2
+    a1, a2, b1, b2 = 1e-3, 2e-4, -3e-4, 5e-4      # u = a1 x + a2 y, v = b1 x + b2 y
+    exact = np.column_stack([a1 * x + a2 * y, b1 * x + b2 * y,
+                             0.5 * (A * x**2 + B * y**2 + C * x * y),
+                             B * y + 0.5 * C * x, -(A * x + 0.5 * C * y),
+                             np.full_like(x, 0.5 * (b1 - a2))]).ravel()
+    K, _ = model.sparse_matrices()
+    K = K.toarray()
+    boundary = (x < 1e-9) | (x > a - 1e-9) | (y < 1e-9) | (y > b - 1e-9)
+    known = np.repeat(boundary, 6)
+    u = exact.copy()
+    u[~known] = np.linalg.solve(K[np.ix_(~known, ~known)], -K[np.ix_(~known, known)] @ exact[known])
+    assert np.max(np.abs(u - exact)) < 1e-10 * np.max(np.abs(exact))
+    kappa = -np.array([A, B, C])
+    eps = np.array([a1, b2, a2 + b1])
+    Q = material.E1 * material.plane_stress()
+    energy = 0.5 * a * b * (t**3 / 12 * kappa @ Q @ kappa + t * eps @ Q @ eps)
+    assert 0.5 * exact @ K @ exact == pytest.approx(energy, rel=1e-10)
+
+
+def test_element_rigid_body_modes():
+    """Each element (a distorted quad, a triangle) has exactly six zero-energy modes."""
+    mesh = _with_triangles(rectangle_mesh(1.0, 1.0, 2, 1, distort=0.0), [1])
+    mesh = PlateMesh(nodes=mesh.nodes + np.array([[0.1, 0.0]]) * mesh.nodes[:, 1:2],
+                     elements=mesh.elements, region=mesh.region, region_names=("plate",))
+    for e in range(len(mesh.elements)):
+        used, local = np.unique(mesh.elements[e], return_inverse=True)
+        sub = PlateMesh(nodes=mesh.nodes[used], elements=local.reshape(1, 4),
+                        region=np.zeros(1, int), region_names=("plate",))
+        K, _ = PlateModel(sub, (PlateRegion("plate", ALU, 0.01),)).sparse_matrices()
+        lam = np.linalg.eigvalsh(K.toarray())
+        assert np.sum(np.abs(lam) < 1e-8 * lam.max()) == 6
+
+
+# -- Leissa (1969) ------------------------------------------------------------------------
+def _square(n, support, t=0.001):
+    mesh = rectangle_mesh(1.0, 1.0, n, n)
+    x, y = mesh.nodes.T
+    edge = {"clamped": (x < 1e-9) | (x > 1 - 1e-9) | (y < 1e-9) | (y > 1 - 1e-9),
+            "cantilever": y < 1e-9}[support]
+    model = PlateModel(mesh, (PlateRegion("plate", ALU, t),),
+                       clamped=tuple(np.flatnonzero(edge)))
+    D = ALU.E1 * t**3 / (12 * (1 - ALU.nu12**2))
+    return np.sqrt(_sparse_modes(model, 4)) * np.sqrt(ALU.density * t / D)  # a = 1 m
+
+
+def test_leissa_clamped_square_plate():
+    """lambda = omega a^2 sqrt(rho h / D) = 35.99 (Leissa, NASA SP-160, 1969, clamped square
+    plate, mode 1). MITC4 converges from above at O(h^2); a/h = 1000 (thin)."""
+    coarse, fine = _square(16, "clamped")[0], _square(32, "clamped")[0]
+    assert 35.99 < fine < coarse
+    assert fine == pytest.approx(35.99, rel=3e-3)
+    richardson = (4 * fine - coarse) / 3
+    assert richardson == pytest.approx(35.99, rel=1e-3)
+
+
+def test_leissa_cantilever_square_plate():
+    """Cantilever square plate (one edge clamped), nu = 0.3: lambda = 3.494, 8.547, 21.44
+    (Leissa, NASA SP-160, 1969). Leissa's values are Ritz upper bounds; the converged
+    MITC4 values lie 0.5-0.7 % below them."""
+    lam = _square(32, "cantilever")[:3]
+    np.testing.assert_allclose(lam, [3.494, 8.547, 21.44], rtol=1e-2)
+    assert np.all(lam < [3.494, 8.547, 21.44])
+
+
+# -- connections and symmetry -------------------------------------------------------------
+PLAN = Planform(root_chord=2.0, tip_chord=0.8, sweep_deg=30.0, semispan=4.0)
+REGIONS = (PlateRegion("fuselage", ALU, 0.02), PlateRegion("wing", ALU, 0.008))
+
+
+def _half_mesh():
+    return mesh_planform(PLAN, (("fuselage", 0.2), ("wing", 1.0)), chordwise=4, spanwise=10)
+
+
+def _connections(side):
+    """Store on a rigid pylon at mid-span, a lumped mass near the tip, ground springs at
+    the fuselage side: on the right (side = +1) or left (-1) wing, mirror images."""
+    s = f"{'r' if side > 0 else 'l'}"
+    y = 2.0 * side
+    x_le, c = float(PLAN.leading_edge(y)), float(PLAN.chord(y))
+    pylon, store = (x_le + 0.45 * c, y, -0.3), (x_le + 0.45 * c, y, -0.3)
+    points = (PlatePoint(f"pylon_{s}", pylon), PlatePoint(f"store_{s}", store))
+    inertia = ((20.0, 0.0, 3.0), (0.0, 80.0, 0.0), (3.0, 0.0, 90.0))   # Ixz is mirror-even
+    masses = (LumpedMass(f"store_{s}", f"store_{s}", 150.0, (0.2, 0.05 * side, -0.1), inertia),
+              LumpedMass(f"tip_{s}", (PLAN.leading_edge(3.6) + 0.3, 3.6 * side), 8.0,
+                         (0.05, 0.02 * side, 0.0), ((0.1, 0, 0), (0, 0.2, 0), (0, 0, 0.3))))
+    links = (RigidLink(f"pylon_{s}", f"pylon_{s}",
+                       ((x_le + 0.25 * c, y), (x_le + 0.75 * c, y))),)
+    y_f = 0.8 * side
+    springs = (Spring6(f"store_{s}", f"pylon_{s}", f"store_{s}",
+                       (2e6, 1e6, 3e6, 2e6, 5e5, 1e6)),
+               Spring6(f"ground_le_{s}", (float(PLAN.leading_edge(y_f)), y_f), None,
+                       (1e7,) * 6),
+               Spring6(f"ground_te_{s}", (float(PLAN.leading_edge(y_f) + PLAN.chord(y_f)), y_f),
+                       None, (0.0, 0.0, 1e7, 0.0, 0.0, 0.0)))
+    return points, masses, links, springs
+
+
+def _model(full, symmetry="none"):
+    sides = (1, -1) if full else (1,)
+    parts = [_connections(s) for s in sides]
+    join = lambda k: tuple(x for p in parts for x in p[k])
+    mesh = mirror_mesh(_half_mesh()) if full else _half_mesh()
+    return PlateModel(mesh, REGIONS, points=join(0), masses=join(1), links=join(2),
+                      springs=join(3), symmetry=symmetry)
+
+
+def test_symmetric_and_antisymmetric_halves_give_the_full_spectrum():
+    """Two swept wings joined through a fuselage plate, each with a store on a rigid pylon
+    (six springs), a lumped mass and ground springs: the lowest eigenvalues of the full
+    model are the union of the symmetric and antisymmetric half models' (rel 1e-8)."""
+    k = 14
+    full = _sparse_modes(_model(True), k)
+    sym = _sparse_modes(_model(False, "symmetric"), k)
+    anti = _sparse_modes(_model(False, "antisymmetric"), k)
+    union = np.sort(np.concatenate([sym, anti]))[:k]
+    np.testing.assert_allclose(union, full, rtol=1e-8)
+    # both halves contribute, and differently (the centre plane conditions matter)
+    assert np.sum(sym <= union[-1]) >= 4 and np.sum(anti <= union[-1]) >= 4
+    assert abs(sym[0] / anti[0] - 1) > 1e-2
+
+
+def test_rigid_link_is_a_transformation_and_springs_are_parameters():
+    """The pylon point moves rigidly with its wing nodes (u_d = u_i + theta_i x r, exact
+    in every mode), K is exactly affine in a spring parameter, and a massless free point
+    is refused."""
+    model = _model(False, "symmetric")
+    T = model.transformation()
+    structure = model.structure()
+    assert structure.ndof == T.shape[1] < model.n_full
+    basis = normal_modes(structure, None, 4)
+    u = (T @ basis.phi).reshape(model.n_nodes, 6, -1)
+    pylon = model.node_of("pylon_r")
+    xyz = model.node_xyz()
+    for at in ((float(PLAN.leading_edge(2.0)) + 0.25 * float(PLAN.chord(2.0)), 2.0),):
+        node = model.node_of(at)
+        r = xyz[node] - xyz[pylon]
+        moved = u[pylon, :3] + np.cross(u[pylon, 3:].T, r).T
+        np.testing.assert_allclose(u[node, :3], moved, atol=1e-12 * np.abs(u).max())
+        np.testing.assert_allclose(u[node, 3:], u[pylon, 3:], atol=1e-12 * np.abs(u).max())
+    name = "springs.store_r.krx"
+    K0, _ = structure.matrices()
+    K1, _ = structure.matrices(structure.pack({name: 2 * structure.parameters[name]}))
+    K2, _ = structure.matrices(structure.pack({name: 3 * structure.parameters[name]}))
+    np.testing.assert_allclose(K2 - K1, K1 - K0, atol=1e-6 * np.abs(K0).max())
+    assert np.abs(K1 - K0).max() > 0
+    lonely = PlateModel(_half_mesh(), REGIONS, points=(PlatePoint("p", (0.0, 1.0, 0.0)),))
+    with pytest.raises(ValueError, match="carries no mass"):
+        lonely.structure()
+
+
+# -- differentiable modes -----------------------------------------------------------------
+def _small_wing():
+    mesh = mesh_planform(PLAN, (("root", 0.4), ("pylon", 0.6), ("tip", 1.0)), chordwise=3,
+                         spanwise=6)
+    regions = tuple(PlateRegion(n, ALU, t) for n, t in (("root", 0.02), ("pylon", 0.015),
+                                                        ("tip", 0.01)))
+    points, masses, links, springs = _connections(1)
+    root = tuple(np.flatnonzero(mesh.nodes[:, 1] < 1e-9))
+    return PlateModel(mesh, regions, points=points, masses=masses, links=links,
+                      springs=springs[:1], clamped=root)
+
+
+def test_mode_derivatives_match_the_mode_map_and_finite_differences():
+    """Sparse Nelson derivatives of omega and Phi equal ModeMap's implicit-function
+    derivatives (CasADi), and d omega agrees with central differences of the eigh modes."""
+    from casflutter.structure.sensitivity import mode_derivatives
+
+    model = _small_wing()
+    structure = model.structure()
+    basis = normal_modes(structure, None, 4)
+    names = ("regions.root.E", "regions.pylon.density", "regions.tip.thickness",
+             "springs.store_r.krx", "masses.store_r.mass")
+    fast = mode_derivatives(structure, None, names=names, omega=basis.omega, phi=basis.phi)
+    theta = ca.MX.sym("theta", len(structure.names))
+    omega, phi = ModeMap(structure, basis).function()(theta)
+    jac = ca.Function("j", [theta], [ca.jacobian(omega, theta), ca.jacobian(ca.vec(phi), theta)])
+    d_omega, d_phi = (np.asarray(a) for a in jac(structure.pack()))
+    cols = [structure.index(n) for n in names]
+    np.testing.assert_allclose(fast.domega, d_omega[:, cols], rtol=1e-6,
+                               atol=1e-9 * np.abs(d_omega).max())
+    d_phi = d_phi[:, cols].reshape(4, structure.ndof, len(names)).transpose(1, 0, 2)
+    np.testing.assert_allclose(fast.dphi, d_phi, atol=1e-6 * np.abs(d_phi).max())
+    for k, name in enumerate(names):
+        h = 1e-5 * structure.parameters[name]
+        up, down = (normal_modes(structure, structure.pack({name: structure.parameters[name] + s}),
+                                 4, reference=basis).omega for s in (h, -h))
+        np.testing.assert_allclose(fast.domega[:, k], (up - down) / (2 * h), rtol=1e-5,
+                                   atol=1e-7 * np.abs(fast.domega).max())
+    assert "regions.root.E" in fast.summary()
+
+
+def test_frequencies_are_homogeneous_in_moduli_and_densities():
+    """Scaling every E by s scales omega by sqrt(s), every density by 1/sqrt(s): the
+    logarithmic derivatives over the regions sum to +omega/2 and -omega/2 (no springs,
+    no lumped masses here)."""
+    from casflutter.structure.sensitivity import mode_derivatives
+
+    mesh = mesh_planform(PLAN, (("root", 0.4), ("pylon", 0.6), ("tip", 1.0)), chordwise=4,
+                         spanwise=8)
+    model = PlateModel(mesh, tuple(PlateRegion(n, ORTHO, 0.01) for n in ("root", "pylon", "tip")),
+                       clamped=tuple(np.flatnonzero(mesh.nodes[:, 1] < 1e-9)))
+    s = model.structure()
+    E = [f"regions.{r}.E" for r in ("root", "pylon", "tip")]
+    rho = [f"regions.{r}.density" for r in ("root", "pylon", "tip")]
+    d = mode_derivatives(s, None, 5, names=E + rho)
+    log = d.domega * d.theta[None, :]
+    np.testing.assert_allclose(log[:, :3].sum(axis=1), d.omega / 2, rtol=1e-7)
+    np.testing.assert_allclose(log[:, 3:].sum(axis=1), -d.omega / 2, rtol=1e-7)
+
+
+def test_target_2000_dof_modes_and_six_derivatives_within_5_s():
+    """Issue 12 target: a ~2000-DOF plate, 6 modes and their derivatives by 6 parameters
+    (measured 0.15 s on one core; ModeMap's CasADi route takes ~45 s on this model)."""
+    from casflutter.structure.sensitivity import mode_derivatives
+
+    mesh = mesh_planform(Planform(4.0, 1.2, 40.0, 4.5), (("root", 0.4), ("pylon", 0.6),
+                         ("tip", 1.0)), chordwise=10, spanwise=32)
+    model = PlateModel(mesh, tuple(PlateRegion(n, ALU, t) for n, t in
+                                   (("root", 0.03), ("pylon", 0.02), ("tip", 0.012))),
+                       clamped=tuple(np.flatnonzero(mesh.nodes[:, 1] < 1e-9)))
+    start = time.perf_counter()
+    s = model.structure()
+    d = mode_derivatives(s, None, 6, names=s.names[:6])
+    elapsed = time.perf_counter() - start
+    assert 1900 <= s.ndof <= 2200 and d.dphi.shape == (s.ndof, 6, 6)
+    assert elapsed < 5.0
+
+
+# -- interface transfer -------------------------------------------------------------------
+def test_transfer_reproduces_rigid_section_motion_on_strip_points():
+    """A rigid heave h and pitch alpha (nose up) of the swept plate, w = h - (x - x_r) alpha
+    with theta_y = alpha, reaches the strip interface points (local-LE x) exactly."""
+    model = PlateModel(_half_mesh(), REGIONS)
+    y = np.linspace(0.1, 3.9, 7)
+    x_ref = 0.3 * PLAN.chord(y)
+    interface = Interface.sections(y, x_ref)
+    T = model.transfer(interface)
+    assert T.shape == (2 * y.size, model.ndof)
+    h, alpha, x_r = 0.02, 0.01, 1.1
+    x = model.mesh.nodes[:, 0]
+    u = np.zeros((model.mesh.n_nodes, 6))
+    u[:, 2] = h - (x - x_r) * alpha
+    u[:, 4] = alpha
+    got = T @ u.ravel()
+    x_global = PLAN.leading_edge(y) + x_ref
+    np.testing.assert_allclose(got[0::2], h - (x_global - x_r) * alpha, atol=1e-14)
+    np.testing.assert_allclose(got[1::2], alpha, atol=1e-14)
+    with pytest.raises(ValueError, match="outside the plate"):
+        model.transfer(Interface.sections([4.5], [0.1]))
+
+
+def test_mode_characterisation_of_a_plate_wing():
+    """describe_modes names the cantilever wing's first mode bending and finds a torsion
+    among the first four; tip quantities come per mode."""
+    model = _small_wing()
+    basis = normal_modes(model.structure(), None, 4, describe=model.describe_modes)
+    assert basis.labels[0] == "1st bending"
+    assert any("torsion" in label for label in basis.labels)
+    tips = model.tip_quantities(basis.phi)
+    assert tips["tip_le_bending"].shape == tips["tip_torsion"].shape == (4,)
+    frac = model.energy_fractions(basis.phi)
+    assert np.all((0 <= frac) & (frac <= 1)) and frac[0] < 0.2
