@@ -13,7 +13,7 @@ import numpy as np
 
 from casflutter.aero.base import Interface, InterfaceDof
 from casflutter.aero.strip import StripTheory, wagner_lags
-from casflutter.case import BeamSpec, Case, TypicalSectionSpec, load_case
+from casflutter.case import BeamSpec, Case, PlateSpec, TypicalSectionSpec, load_case
 from casflutter.errors import CaseError, ConvergenceError, NonPhysicalError
 from casflutter.flight import isa
 from casflutter.stability.divergence import solve_divergence
@@ -23,6 +23,7 @@ from casflutter.stability.system import CoupledSystem
 from casflutter.stability.tracking import track
 from casflutter.structure.beam import BeamModel
 from casflutter.structure.modes import ModalBasis, normal_modes
+from casflutter.structure.plate import PlateModel
 from casflutter.structure.section import TypicalSection
 
 __all__ = ["Model", "build_model", "build_modes", "build_structural", "build_aero", "steady_case",
@@ -31,9 +32,16 @@ __all__ = ["Model", "build_model", "build_modes", "build_structural", "build_aer
 
 
 def build_structural(spec):
-    """Structural model (BeamModel or TypicalSection) from its case section."""
+    """Structural model (BeamModel, TypicalSection or PlateModel) from its case section."""
     if isinstance(spec, BeamSpec):
         return BeamModel.from_spec(spec)
+    if isinstance(spec, PlateSpec):
+        try:
+            model = PlateModel.from_spec(spec)
+            model.structure()
+        except ValueError as exc:  # what only the mesh shows: e.g. two ends on one node
+            raise CaseError(f"structure: {exc}") from None
+        return model
     if isinstance(spec, TypicalSectionSpec):
         return TypicalSection.from_spec(spec)
     raise CaseError(f"structure: unsupported model {type(spec).__name__}")
@@ -59,16 +67,25 @@ def build_aero(spec, structural):
                          farfield_vortex=spec.farfield_vortex, backend=spec.backend,
                          cache_dir=None if spec.cache_dir is None else str(spec.cache_dir))
     if spec.model == "dlm":
-        if not isinstance(structural, BeamModel):
-            raise CaseError("aero.model: dlm needs a beam structure (a wing planform)")
+        if not isinstance(structural, (BeamModel, PlateModel)):
+            raise CaseError("aero.model: dlm needs a beam or plate structure (a wing planform)")
         from casflutter.aero.dlm import DoubletLattice, reduced_frequency_grid
 
         k = reduced_frequency_grid(spec.k_max, spec.frequencies)
         constrain = (None if spec.constrain_k is None else
                      min(k[1:], key=lambda kk: abs(kk - spec.constrain_k)))
-        return DoubletLattice(semispan=structural.semispan, root_chord=structural.chord,
-                              x_ref=structural.elastic_axis, taper=spec.taper,
-                              sweep_deg=spec.sweep_deg, dihedral_deg=spec.dihedral_deg,
+        if isinstance(structural, PlateModel):
+            # the lattice takes the plate's outline (case.py checks it is a trapezoid);
+            # strip reference points at the quarter chord (any chord point is exact for
+            # the rigid strip sections of the spline)
+            pf = structural.mesh.planform
+            geometry = dict(semispan=pf.semispan, root_chord=pf.root_chord, x_ref=0.25,
+                            taper=pf.tip_chord / pf.root_chord, sweep_deg=pf.sweep_deg)
+        else:
+            geometry = dict(semispan=structural.semispan, root_chord=structural.chord,
+                            x_ref=structural.elastic_axis, taper=spec.taper,
+                            sweep_deg=spec.sweep_deg)
+        return DoubletLattice(**geometry, dihedral_deg=spec.dihedral_deg,
                               chordwise=spec.chordwise, spanwise=spec.spanwise,
                               reduced_frequencies=k, lags=spec.lags, constrain=constrain,
                               rfa=spec.rfa, symmetric=spec.symmetric)
@@ -285,6 +302,12 @@ def surface_displacements(model: Model, *, chordwise: int = 9):
     as the aerodynamic interface sees it).
     """
     structural = model.structural
+    if isinstance(structural, PlateModel):
+        # the plate's own mesh; heave w at its nodes
+        n = structural.mesh.n_nodes
+        points = np.column_stack([structural.mesh.nodes, np.zeros(n)])
+        heave = structural.transformation()[2: 6 * n: 6]
+        return points, structural.mesh.elements, np.asarray(heave @ model.basis.phi).T
     if isinstance(structural, BeamModel):
         y = np.linspace(0.0, structural.semispan, structural.elements + 1)   # the nodes
         chord = structural.chord

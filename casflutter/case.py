@@ -49,6 +49,7 @@ __all__ = [
     "StoreSpec",
     "SpringSpec",
     "TypicalSectionSpec",
+    "PlateSpec",
     "SectionSpec",
     "StripSpec",
     "EulerSpec",
@@ -334,7 +335,7 @@ _spec = dataclasses.dataclass(frozen=True, kw_only=True)
 # Structure
 # ---------------------------------------------------------------------------------------
 
-STRUCTURE_MODELS = ("beam", "typical_section")
+STRUCTURE_MODELS = ("beam", "typical_section", "plate")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _WITH_PARAMETERS = "<with_parameters>"
 
@@ -599,7 +600,364 @@ class TypicalSectionSpec(_ParametricSpec):
         return new
 
 
-_STRUCTURE_CLASSES = {"beam": BeamSpec, "typical_section": TypicalSectionSpec}
+# -- plate structures (issue 12): planform, regions, points, connections, symmetry ---------
+# Kept in one block: PlateSpec reads its own nested sections by hand (endpoints are a point
+# name or plate coordinates [x, y]; offsets and inertias are lists), everything else goes
+# through the shared field system.
+
+PLATE_SYMMETRY = ("none", "symmetric", "antisymmetric")
+_PLATE_MAX_NODES = 600
+
+
+@_spec
+class PlanformSpec(_Spec):
+    """Wing outline of a plate: straight leading edge, optional trailing-edge kink."""
+
+    root_chord: float = declare("float", ge=0.01, le=100, units="m", desc="chord at y = 0")
+    tip_chord: float = declare("float", ge=0.01, le=100, units="m", desc="chord at the tip")
+    sweep_deg: float = declare("float", default=0.0, ge=-60, le=70, units="deg",
+                               desc="leading-edge sweep")
+    semispan: float = declare("float", ge=0.01, le=1000, units="m",
+                              desc="span of the plate from the centre plane y = 0")
+    kink: float | None = declare("float", default=None, gt=0, lt=1, units="span fraction",
+                                 desc="trailing-edge kink station (null: none)")
+    kink_chord: float | None = declare("float", default=None, ge=0.01, le=100, units="m",
+                                       desc="chord at the kink (with kink)")
+
+
+@_spec
+class PlateMeshSpec(_Spec):
+    """Structured quadrilateral mesh of the planform."""
+
+    chordwise: int = declare("int", default=8, ge=1, le=60, desc="elements along the chord")
+    spanwise: int = declare("int", default=24, ge=1, le=400,
+                            desc="elements along the span (shared by the segments between "
+                                 "region boundaries and the kink, at least one each)")
+
+
+@_spec
+class PlateRegionSpec(_ParametricSpec):
+    """A span region of the plate: material (isotropic, or orthotropic MAT8-like) and
+    thickness; E, density and thickness are PARAMETERs ``regions.<name>.<field>``."""
+
+    name: str = declare("str", desc="region name (the key in `regions`)")
+    end: float = declare("float", gt=0, le=1, units="span fraction",
+                         desc="where the region ends (it starts at the previous end; the last "
+                              "ends at 1)")
+    E: float = declare("float", ge=1e5, le=1e13, units="Pa",
+                       desc="Young's modulus (E1 of an orthotropic material)", parameter=True)
+    density: float = declare("float", ge=1, le=1e5, units="kg/m^3", desc="density",
+                             parameter=True)
+    thickness: float = declare("float", ge=1e-5, le=10, units="m", desc="plate thickness",
+                               parameter=True)
+    nu: float = declare("float", default=0.3, gt=-1, lt=1, units="-",
+                        desc="Poisson ratio (nu12)")
+    E2: float | None = declare("float", default=None, ge=1e5, le=1e13, units="Pa",
+                               desc="transverse modulus (null: isotropic, E2 = E)")
+    G12: float | None = declare("float", default=None, ge=1e4, le=1e13, units="Pa",
+                                desc="in-plane shear modulus (null: E / (2 (1 + nu)))")
+    G13: float | None = declare("float", default=None, ge=1e4, le=1e13, units="Pa",
+                                desc="transverse shear modulus xz (null: as G12)")
+    G23: float | None = declare("float", default=None, ge=1e4, le=1e13, units="Pa",
+                                desc="transverse shear modulus yz (null: as G12)")
+
+
+@_spec
+class PlatePointSpec(_Spec):
+    """An extra six-DOF node off the plate (pylon, store)."""
+
+    name: str = declare("str", desc="point name (the key in `points`)")
+    x: float = declare("float", ge=-1000, le=1000, units="m", desc="x (aft)")
+    y: float = declare("float", ge=-1000, le=1000, units="m", desc="y (outboard)")
+    z: float = declare("float", default=0.0, ge=-1000, le=1000, units="m", desc="z (up)")
+
+
+@_spec
+class PlateMassSpec(_ParametricSpec):
+    """A lumped mass with CG offset and inertia; ``mass`` is the PARAMETER
+    ``masses.<name>.mass``."""
+
+    name: str = declare("str", desc="mass name (the key in `masses`)")
+    mass: float = declare("float", ge=0, le=1e6, units="kg", desc="mass", parameter=True)
+    at: object = nested("a point name or plate coordinates [x, y] (nearest node)",
+                        required=True)
+    offset: tuple = nested("CG offset [dx, dy, dz] from the node (m), default [0, 0, 0]")
+    inertia: tuple = nested("inertia about the CG (kg m^2): [Ixx, Iyy, Izz] or the "
+                            "symmetric 3x3 tensor, default 0")
+
+
+@_spec
+class PlateLinkSpec(_Spec):
+    """A rigid link (RBE2, all six components), eliminated by transformation."""
+
+    name: str = declare("str", desc="link name (the key in `links`)")
+    independent: str = declare("str", desc="the independent node: a point name")
+    dependents: tuple = nested("list of plate coordinates [x, y] or point names that "
+                               "follow it rigidly", required=True)
+
+
+@_spec
+class PlateSpringSpec(_ParametricSpec):
+    """A six-component spring (global axes) between two coincident nodes, or to ground;
+    every non-zero component is a PARAMETER ``springs.<name>.<component>``."""
+
+    name: str = declare("str", desc="spring name (the key in `springs`)")
+    a: object = nested("a point name or plate coordinates [x, y]", required=True)
+    b: object = nested("the other end (as a); null or absent: ground")
+    kx: float = declare("float", default=0.0, ge=0, le=1e13, units="N/m",
+                        desc="x stiffness", parameter=True)
+    ky: float = declare("float", default=0.0, ge=0, le=1e13, units="N/m",
+                        desc="y stiffness", parameter=True)
+    kz: float = declare("float", default=0.0, ge=0, le=1e13, units="N/m",
+                        desc="z stiffness", parameter=True)
+    krx: float = declare("float", default=0.0, ge=0, le=1e13, units="N m/rad",
+                         desc="rotational stiffness about x", parameter=True)
+    kry: float = declare("float", default=0.0, ge=0, le=1e13, units="N m/rad",
+                         desc="rotational stiffness about y", parameter=True)
+    krz: float = declare("float", default=0.0, ge=0, le=1e13, units="N m/rad",
+                         desc="rotational stiffness about z", parameter=True)
+
+    def _own_parameters(self, prefix="") -> dict[str, float]:
+        # a zero component is no spring at all, not a parameter
+        return {k: v for k, v in super()._own_parameters(prefix).items() if v != 0.0}
+
+
+@_spec
+class PlateSpec(_ParametricSpec):
+    """Flat shell wing (MITC4 + membrane, 6 DOFs per node) on a planform, with span regions,
+    extra points, lumped masses, rigid links, springs and centre-plane symmetry."""
+
+    model: ClassVar[str] = "plate"
+
+    planform: PlanformSpec = nested("wing outline", required=True)
+    mesh: PlateMeshSpec = nested("mesh density")
+    regions: tuple = nested("mapping name -> region (span order by `end`)", required=True)
+    points: tuple = nested("optional mapping name -> extra node")
+    masses: tuple = nested("optional mapping name -> lumped mass")
+    links: tuple = nested("optional mapping name -> rigid link")
+    springs: tuple = nested("optional mapping name -> six-component spring")
+    clamped: str = declare("choice", default="root", choices=("root", "none"),
+                           desc="root: all DOFs of the y = 0 node line fixed; none: held by "
+                                "ground springs")
+    symmetry: str = declare("choice", default="none", choices=PLATE_SYMMETRY,
+                            desc="centre-plane conditions at y = 0: symmetric (v, theta_x, "
+                                 "theta_z = 0) or antisymmetric (u, w, theta_y = 0)")
+    drilling: float = declare("float", default=1.0, ge=1e-6, le=10, units="G12",
+                              desc="drilling penalty of the shells")
+    modes: int = declare("int", default=6, ge=1, le=100, desc="retained normal modes")
+    damping: float = declare("float", default=0.0, ge=0, le=1, units="-",
+                             desc="modal damping ratio")
+
+    @classmethod
+    def _read_nested(cls, mapping, values, path, ctx):
+        values["planform"] = PlanformSpec(**_read_fields(
+            PlanformSpec, mapping.get("planform"), _join(path, "planform"), ctx))
+        values["mesh"] = PlateMeshSpec(**_read_fields(
+            PlateMeshSpec, mapping.get("mesh"), _join(path, "mesh"), ctx))
+        points = _plate_named(PlatePointSpec, mapping, "points", path, ctx)
+        names = {p.name for p in points}
+        values["points"] = points
+        # regions in span order whatever the mapping order (YAML dumpers sort keys)
+        values["regions"] = tuple(sorted(_plate_named(PlateRegionSpec, mapping, "regions",
+                                                      path, ctx, required=True),
+                                         key=lambda r: r.end))
+        values["masses"] = _plate_named(
+            PlateMassSpec, mapping, "masses", path, ctx, extra={
+                "at": lambda v, p: _plate_endpoint(v, p, ctx, names),
+                "offset": lambda v, p: _plate_vector(v, p, ctx, 3, (0.0, 0.0, 0.0)),
+                "inertia": lambda v, p: _plate_inertia(v, p, ctx)})
+        values["links"] = _plate_named(
+            PlateLinkSpec, mapping, "links", path, ctx, extra={
+                "dependents": lambda v, p: _plate_endpoints(v, p, ctx, names)})
+        values["springs"] = _plate_named(
+            PlateSpringSpec, mapping, "springs", path, ctx, extra={
+                "a": lambda v, p: _plate_endpoint(v, p, ctx, names),
+                "b": lambda v, p: None if v is None else _plate_endpoint(v, p, ctx, names)})
+
+    def _check(self, path, ctx):
+        pf = self.planform
+        if (pf.kink is None) != (pf.kink_chord is None):
+            ctx.fail(_join(path, "planform.kink_chord" if pf.kink is not None
+                           else "planform.kink"), "give kink and kink_chord together")
+        ends = [r.end for r in self.regions]
+        for i, r in enumerate(self.regions):
+            if i and r.end <= ends[i - 1]:
+                ctx.fail(_join(path, f"regions.{r.name}.end"),
+                         f"equals the end of region {self.regions[i - 1].name!r} "
+                         f"({r.end:g}); regions need distinct ends")
+        if abs(ends[-1] - 1.0) > 1e-12:
+            ctx.fail(_join(path, f"regions.{self.regions[-1].name}.end"),
+                     f"the last region must end at 1, got {ends[-1]:g}")
+        for r in self.regions:
+            e2 = r.E if r.E2 is None else r.E2
+            if r.nu**2 * e2 / r.E >= 1.0:
+                ctx.fail(_join(path, f"regions.{r.name}.nu"),
+                         f"non-physical: nu^2 E2/E must be < 1, got {r.nu**2 * e2 / r.E:.4g}")
+        for kind, items, keys in (("masses", self.masses, ("at",)),
+                                  ("springs", self.springs, ("a", "b"))):
+            for item in items:
+                for key in keys:
+                    self._check_on_plate(getattr(item, key), _join(path, f"{kind}.{item.name}."
+                                                                        f"{key}"), ctx)
+        for link in self.links:
+            if link.independent not in {p.name for p in self.points}:
+                ctx.fail(_join(path, f"links.{link.name}.independent"),
+                         f"unknown point {link.independent!r} (give it in points)")
+            for i, dep in enumerate(link.dependents):
+                self._check_on_plate(dep, _join(path, f"links.{link.name}.dependents[{i}]"),
+                                     ctx)
+        for s in self.springs:
+            if not s._own_parameters():
+                ctx.fail(_join(path, f"springs.{s.name}"), "has no non-zero stiffness")
+        carried = ({m.at for m in self.masses if isinstance(m.at, str)}
+                   | {link.independent for link in self.links})
+        for p in self.points:
+            if p.name not in carried:
+                ctx.fail(_join(path, f"points.{p.name}"),
+                         "carries no mass: give a mass at it or make it a link's independent")
+        # the modes are solved with dense matrices (structure/modes.py): cap the mesh
+        n_nodes = (self.mesh.chordwise + 1) * (self.mesh.spanwise + len(self.regions) + 1)
+        if n_nodes > _PLATE_MAX_NODES:
+            ctx.fail(_join(path, "mesh"), f"about {n_nodes} nodes exceed {_PLATE_MAX_NODES} "
+                                          f"(6 DOFs each; the normal modes are solved dense)")
+        if self.clamped == "none" and not any(s.b is None for s in self.springs):
+            ctx.fail(_join(path, "clamped"), "none leaves the plate free: add ground springs "
+                                             "(springs.<name> without b) or clamp the root")
+
+    def _check_on_plate(self, at, path, ctx):
+        if at is None or isinstance(at, str):
+            return
+        x, y = at
+        pf = self.planform
+        if not 0.0 <= y <= pf.semispan * (1 + 1e-9):
+            ctx.fail(path, f"y = {y:g} m lies outside the plate's span [0, {pf.semispan:g}]")
+        eta, c = [0.0, 1.0], [pf.root_chord, pf.tip_chord]
+        if pf.kink is not None:
+            eta.insert(1, pf.kink)
+            c.insert(1, pf.kink_chord)
+        x_le = y * math.tan(math.radians(pf.sweep_deg))
+        chord = float(np.interp(y / pf.semispan, eta, c))
+        if not x_le - 1e-9 <= x <= x_le + chord + 1e-9:
+            ctx.fail(path, f"x = {x:g} m lies outside the chord [{x_le:.4g}, "
+                           f"{x_le + chord:.4g}] at y = {y:g} m")
+
+    def parameters(self) -> dict[str, float]:
+        """All named PARAMETERs: name -> nominal value (floats)."""
+        out = {}
+        for r in self.regions:
+            out.update(r._own_parameters(f"regions.{r.name}."))
+        for m in self.masses:
+            out.update(m._own_parameters(f"masses.{m.name}."))
+        for s in self.springs:
+            out.update(s._own_parameters(f"springs.{s.name}."))
+        return out
+
+    def parameter_decls(self) -> dict[str, Decl]:
+        """name -> Decl of every PARAMETER (the bounds uncertain values must respect)."""
+        out = {}
+        for group, items in (("regions", self.regions), ("masses", self.masses),
+                             ("springs", self.springs)):
+            for item in items:
+                decls = _decls(type(item))
+                for name in item._own_parameters():
+                    out[f"{group}.{item.name}.{name}"] = decls[name]
+        return out
+
+    def with_parameters(self, values: Mapping[str, float], *,
+                        source: str = _WITH_PARAMETERS) -> "PlateSpec":
+        """A new spec with the named PARAMETER values replaced (CaseError for unknown
+        names or non-physical values)."""
+        ctx, _path = _Ctx(source, None), "structure"
+        _unknown_parameters(values, self.parameters(), ctx, _path)
+        changes = {}
+        for name, v in values.items():
+            group, item, field = name.split(".")
+            changes.setdefault(group, {}).setdefault(item, {})[field] = v
+        new = self
+        for group, items in changes.items():
+            new = dataclasses.replace(new, **{group: tuple(
+                x._replace_own(items[x.name], _join(_path, f"{group}.{x.name}"), ctx)
+                if x.name in items else x for x in getattr(new, group))})
+        new._check(_path, ctx)
+        return new
+
+
+def _plate_named(cls, mapping, key, path, ctx, *, required=False, extra=None):
+    """A mapping name -> section of ``cls`` (the name is the key); ``extra`` key -> reader
+    of the hand-read (nested) fields."""
+    kpath = _join(path, key)
+    if required and not mapping.get(key):
+        ctx.fail(kpath, "is required (a mapping name -> section)")
+    items = _require_mapping(mapping.get(key), kpath, ctx, allow_none=True)
+    extra = extra or {}
+    out = []
+    for name, item in items.items():
+        ipath = _join(kpath, name)
+        if not _NAME_RE.match(name):
+            ctx.fail(ipath, "names must be identifiers (letters, digits, _)")
+        item = _require_mapping(item, ipath, ctx, allow_none=True)
+        if "name" in item:
+            ctx.fail(_join(ipath, "name"), "unknown key (the name is the mapping key)")
+        values = _read_fields(cls, {**{k: v for k, v in item.items() if k not in extra},
+                                    "name": name}, ipath, ctx, skip=tuple(extra))
+        for k, reader in extra.items():
+            f = next(f for f in dataclasses.fields(cls) if f.name == k)
+            if f.metadata.get("required") and item.get(k) is None:
+                ctx.fail(_join(ipath, k), "is required")
+            values[k] = reader(item.get(k), _join(ipath, k))
+        out.append(cls(**values))
+    return tuple(out)
+
+
+def _plate_vector(value, path, ctx, n, default):
+    if value is None:
+        return default
+    if not isinstance(value, (list, tuple)) or len(value) != n:
+        ctx.fail(path, f"must be a list of {n} numbers, got {_show(value)}")
+    num = Decl("float", ge=-1e4, le=1e4)
+    return tuple(_check_value(num, v, _join(path, i), ctx) for i, v in enumerate(value))
+
+
+def _plate_endpoint(value, path, ctx, points):
+    if isinstance(value, str):
+        if value not in points:
+            ctx.fail(path, f"unknown point {value!r}{_suggest(value, sorted(points))}"
+                     if points else f"unknown point {value!r} (no points are given)")
+        return value
+    if value is None:
+        ctx.fail(path, "is required")
+    if not isinstance(value, (list, tuple)):
+        ctx.fail(path, f"must be a point name or plate coordinates [x, y], got {_show(value)}")
+    return _plate_vector(value, path, ctx, 2, None)
+
+
+def _plate_endpoints(value, path, ctx, points):
+    if not isinstance(value, (list, tuple)) or not value:
+        ctx.fail(path, f"must be a non-empty list of [x, y] or point names, got {_show(value)}")
+    return tuple(_plate_endpoint(v, _join(path, i), ctx, points) for i, v in enumerate(value))
+
+
+def _plate_inertia(value, path, ctx):
+    if value is None:
+        return ((0.0,) * 3,) * 3
+    if isinstance(value, (list, tuple)) and len(value) == 3 and all(
+            _is_number(v) for v in value):
+        d = _plate_vector(value, path, ctx, 3, None)
+        tensor = np.diag(d)
+    elif isinstance(value, (list, tuple)) and len(value) == 3:
+        tensor = np.array([_plate_vector(row, _join(path, i), ctx, 3, None)
+                           for i, row in enumerate(value)])
+        if np.max(np.abs(tensor - tensor.T)) > 1e-12 * max(1.0, np.abs(tensor).max()):
+            ctx.fail(path, "the inertia tensor must be symmetric")
+    else:
+        ctx.fail(path, f"must be [Ixx, Iyy, Izz] or a 3x3 list, got {_show(value)}")
+    if np.linalg.eigvalsh(tensor).min() < -1e-12 * max(1.0, np.abs(tensor).max()):
+        ctx.fail(path, "the inertia tensor must be positive semidefinite")
+    return tuple(tuple(float(x) for x in row) for row in tensor)
+
+
+_STRUCTURE_CLASSES = {"beam": BeamSpec, "typical_section": TypicalSectionSpec,
+                      "plate": PlateSpec}
 
 
 def _read_structure(mapping, path, ctx):
@@ -1127,7 +1485,8 @@ class Case(_Spec):
 
     name: str = declare("str", desc="case name")
     description: str = declare("str", default="", desc="free text")
-    structure: BeamSpec | TypicalSectionSpec = nested("structural model", required=True)
+    structure: BeamSpec | TypicalSectionSpec | PlateSpec = nested("structural model",
+                                                                  required=True)
     aero: StripSpec | EulerSpec | DlmSpec = nested("aerodynamic model", required=True)
     flight: FlightSpec = nested("flight condition and sweep", required=True)
     uncertain: tuple[UncertainSpec, ...] = dataclasses.field(
@@ -1219,6 +1578,8 @@ def _check_models(structure, aero, flight, ctx):
             ctx.fail("flight.mach", f"must be within ({lo:g}, {hi:g}) for aero.model euler, "
                                     f"got {mach:g}")
     elif isinstance(aero, StripSpec):
+        if isinstance(structure, PlateSpec):
+            ctx.fail("aero.model", "a plate structure needs aero.model dlm")
         # compressibility 'none' at Mach > 0.3 is accepted: the user asked for
         # incompressible strip theory, which is a (conservative) modelling choice
         if mach >= 1:
@@ -1227,14 +1588,43 @@ def _check_models(structure, aero, flight, ctx):
             ctx.fail("flight.mach", f"must be within (0, 1) for compressibility "
                                     f"prandtl_glauert, got {mach:g}")
     elif isinstance(aero, DlmSpec):
-        if not isinstance(structure, BeamSpec):
-            ctx.fail("aero.model", "dlm needs a beam structure (a wing planform)")
+        if isinstance(structure, PlateSpec):
+            _check_plate_dlm(structure, aero, ctx)
+        elif not isinstance(structure, BeamSpec):
+            ctx.fail("aero.model", "dlm needs a beam or plate structure (a wing planform)")
         if mach >= 1:
             ctx.fail("flight.mach", f"must be < 1 for the doublet lattice (subsonic kernel), "
                                     f"got {mach:g}")
 
 
+def _check_plate_dlm(structure, aero, ctx):
+    """The doublet lattice takes a plate's outline: a straight trapezoid, the same taper and
+    sweep when the case gives them, and no antisymmetric image (not available yet)."""
+    pf = structure.planform
+    if pf.kink is not None:
+        ctx.fail("structure.planform.kink", "aero.model dlm has a straight trapezoidal "
+                                            "planform: give no kink")
+    taper = pf.tip_chord / pf.root_chord
+    defaults = {f.name: f.metadata["decl"].default for f in dataclasses.fields(DlmSpec)
+                if "decl" in f.metadata}
+    for key, value in (("taper", taper), ("sweep_deg", pf.sweep_deg)):
+        given = getattr(aero, key)
+        if given != defaults[key] and abs(given - value) > 1e-9 * max(1.0, abs(value)):
+            ctx.fail(f"aero.{key}", f"must match the plate planform ({value:.6g}) or be "
+                                    f"omitted, got {given:g}")
+    if taper > 1.0:
+        ctx.fail("structure.planform.tip_chord", "aero.model dlm needs tip_chord <= "
+                                                 "root_chord")
+    if structure.symmetry == "antisymmetric":
+        ctx.fail("structure.symmetry", "antisymmetric needs an anti-mirrored image in the "
+                                       "aerodynamics, which aero.model dlm does not have yet")
+    if structure.symmetry == "symmetric" and not aero.symmetric:
+        ctx.fail("aero.symmetric", "must be true for a symmetric half model")
+
+
 def _parameter_decls(structure) -> dict[str, Decl]:
+    if isinstance(structure, PlateSpec):
+        return structure.parameter_decls()
     out = {n: d for n, d in _decls(type(structure)).items() if d.parameter}
     if isinstance(structure, BeamSpec):
         if structure.store is not None:
@@ -1400,6 +1790,10 @@ _SCHEMA_SECTIONS = (
     ("", "Case"), ("structure (model: beam)", "BeamSpec"), ("structure.store", "StoreSpec"),
     ("structure.springs.<name>", "SpringSpec"),
     ("structure (model: typical_section)", "TypicalSectionSpec"),
+    ("structure (model: plate)", "PlateSpec"), ("structure.planform", "PlanformSpec"),
+    ("structure.mesh", "PlateMeshSpec"), ("structure.regions.<name>", "PlateRegionSpec"),
+    ("structure.points.<name>", "PlatePointSpec"), ("structure.masses.<name>", "PlateMassSpec"),
+    ("structure.links.<name>", "PlateLinkSpec"), ("structure.springs.<name> (plate)", "PlateSpringSpec"),
     ("aero (model: strip)", "StripSpec"), ("aero.section", "SectionSpec"),
     ("aero (model: euler)", "EulerSpec"), ("aero (model: dlm)", "DlmSpec"),
     ("flight", "FlightSpec"), ("flight.sweep", "SweepSpec"),
@@ -1426,7 +1820,8 @@ def _schema_rows(cls) -> list[tuple[str, str, str, str, str, str]]:
     """``(key, type, default, bounds, units, description)`` per field of a spec."""
     rows = []
     for key, kind, default, bounds, rest in cls.fields_doc():
-        if cls is SpringSpec and key == "name":
+        if key == "name" and cls in (SpringSpec, PlateRegionSpec, PlatePointSpec,
+                                     PlateMassSpec, PlateLinkSpec, PlateSpringSpec):
             continue
         units, _, desc = rest.partition(" -- ") if kind != "section" else ("", "", rest)
         default = default.replace("default ", "")

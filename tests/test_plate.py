@@ -311,3 +311,113 @@ def test_mode_characterisation_of_a_plate_wing():
     assert tips["tip_le_bending"].shape == tips["tip_torsion"].shape == (4,)
     frac = model.energy_fractions(basis.phi)
     assert np.all((0 <= frac) & (frac <= 1)) and frac[0] < 0.2
+
+
+# -- case schema and the command line -----------------------------------------------------
+PLATE_CASE = {
+    "name": "plate_dlm_small",
+    "structure": {
+        "model": "plate",
+        "planform": {"root_chord": 2.0, "tip_chord": 0.8, "sweep_deg": 30.0, "semispan": 4.0},
+        "mesh": {"chordwise": 4, "spanwise": 10},
+        "regions": {"root": {"end": 0.4, "E": 7.0e10, "density": 2700.0, "thickness": 0.03},
+                    "pylon": {"end": 0.6, "E": 7.0e10, "density": 2700.0, "thickness": 0.025},
+                    "tip": {"end": 1.0, "E": 7.0e10, "density": 2700.0, "thickness": 0.02}},
+        "points": {"pylon": {"x": 2.05, "y": 2.0, "z": -0.3},
+                   "store": {"x": 2.05, "y": 2.0, "z": -0.3}},
+        "masses": {"store": {"at": "store", "mass": 100.0, "offset": [0.1, 0.0, -0.05],
+                             "inertia": [5.0, 40.0, 40.0]}},
+        "links": {"pylon": {"independent": "pylon", "dependents": [[1.7, 2.0], [2.3, 2.0]]}},
+        "springs": {"store": {"a": "pylon", "b": "store", "kx": 1e7, "ky": 1e7, "kz": 1e7,
+                              "krx": 2e6, "kry": 2e6, "krz": 2e6}},
+        "modes": 4,
+    },
+    "aero": {"model": "dlm", "chordwise": 3, "spanwise": 8, "lags": 3},
+    "flight": {"speed": 100.0, "density": 1.225,
+               "sweep": {"parameter": "speed", "start": 100.0, "stop": 160.0, "steps": 4}},
+    "uncertain": [{"parameter": "regions.root.E", "distribution": "normal", "cov": 0.015},
+                  {"parameter": "springs.store.krx", "distribution": "normal", "cov": 0.015}],
+}
+
+
+def _plate_case(**changes):
+    import copy
+
+    data = copy.deepcopy(PLATE_CASE)
+    for path, value in changes.items():
+        *head, last = path.split("__")
+        node = data
+        for key in head:
+            node = node[key]
+        if value is None:
+            node.pop(last)
+        else:
+            node[last] = value
+    return data
+
+
+def test_plate_case_parameters_and_model():
+    from casflutter.api import build_structural
+    from casflutter.case import parse_case
+
+    case = parse_case(_plate_case())
+    p = case.parameters()
+    assert p["regions.pylon.thickness"] == 0.025 and p["springs.store.krz"] == 2e6
+    assert "springs.store.kx" in p and "masses.store.mass" in p
+    new = case.with_parameters({"regions.tip.density": 2800.0, "springs.store.krx": 3e6})
+    assert new.parameters()["regions.tip.density"] == 2800.0
+    model = build_structural(case.structure)
+    assert model.structure().parameters == p
+    assert case.uncertain[1].std == pytest.approx(0.015 * 2e6)
+
+
+@pytest.mark.parametrize("changes, where, text", [
+    ({"structure__regions__tip__end": 0.9}, "structure.regions.tip.end", "must end at 1"),
+    ({"structure__regions__pylon__end": 0.4}, "structure.regions.", "distinct ends"),
+    ({"structure__regions__root__thickness": -1.0}, "structure.regions.root.thickness", ">="),
+    ({"structure__regions__root__nu": 0.5, "structure__regions__root__E2": 1e13},
+     "structure.regions.root.nu", "non-physical"),
+    ({"structure__masses__store__at": "stor"}, "structure.masses.store.at", "did you mean"),
+    ({"structure__masses__store__inertia": [1.0, -2.0, 1.0]},
+     "structure.masses.store.inertia", "positive semidefinite"),
+    ({"structure__masses__store__inertia": [[1, 0, 0], [0, 1, 0.5], [0, 0, 1]]},
+     "structure.masses.store.inertia", "symmetric"),
+    ({"structure__springs__store__a": [9.0, 2.0]}, "structure.springs.store.a",
+     "outside the chord"),
+    ({"structure__springs__store__b": [1.0, 5.0]}, "structure.springs.store.b",
+     "outside the plate's span"),
+    ({"structure__links__pylon__independent": "store"}, "structure.points.pylon",
+     "carries no mass"),
+    ({"structure__clamped": "none"}, "structure.clamped", "ground springs"),
+    ({"structure__mesh__spanwise": 300}, "structure.mesh", "nodes exceed"),
+    ({"structure__planform__kink": 0.5}, "structure.planform.kink_chord", "together"),
+    ({"structure__planform__kink": 0.5, "structure__planform__kink_chord": 1.2},
+     "structure.planform.kink", "no kink"),
+    ({"aero__taper": 0.5}, "aero.taper", "must match the plate planform"),
+    ({"structure__symmetry": "antisymmetric"}, "structure.symmetry", "anti-mirrored"),
+    ({"structure__springs__store__krq": 1.0}, "structure.springs.store.krq", "did you mean"),
+    ({"uncertain": [{"parameter": "regions.root.E", "distribution": "uniform",
+                     "lower": 1.0, "upper": 2e10}]}, "uncertain[0].lower", "bound of"),
+])
+def test_plate_case_errors_name_the_field(changes, where, text):
+    from casflutter.case import parse_case
+    from casflutter.errors import CaseError
+
+    with pytest.raises(CaseError) as err:
+        parse_case(_plate_case(**changes), "f.yaml")
+    message = str(err.value)
+    assert "\n" not in message and f"f.yaml: {where}" in message and text in message
+
+
+def test_plate_case_runs_modes_and_track(tmp_path, capsys):
+    import yaml
+
+    from casflutter.cli import main
+
+    path = tmp_path / "plate.yaml"
+    path.write_text(yaml.safe_dump(PLATE_CASE))
+    assert main(["modes", str(path), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "1st bending" in out and (tmp_path / "mode_shapes.png").stat().st_size > 0
+    assert main(["track", str(path), "--out", str(tmp_path)]) == 0
+    assert "tracked modes [1, 2, 3, 4]" in capsys.readouterr().out

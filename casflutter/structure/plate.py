@@ -27,8 +27,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from casflutter.structure.base import AffineTerm, ParametricStructure
-from casflutter.structure.connections import (SPRING_COMPONENTS, mass_matrices,
-                                               rigid_transform, spring_matrix)
+from casflutter.structure.connections import (SPRING_COMPONENTS, LumpedMass, RigidLink,
+                                               Spring6, mass_matrices, rigid_transform,
+                                               spring_matrix)
 from casflutter.structure.shell import Material, element_matrices, shape_functions
 
 __all__ = ["Planform", "PlateMesh", "PlateRegion", "PlatePoint", "PlateModel", "mesh_planform",
@@ -220,6 +221,31 @@ class PlateModel:
             raise ValueError(f"symmetry must be one of {', '.join(SYMMETRY_CONDITIONS)}")
         if [r.name for r in self.regions] != list(self.mesh.region_names):
             raise ValueError("regions must follow the mesh's region names in order")
+
+    @classmethod
+    def from_spec(cls, spec) -> "PlateModel":
+        """Build from the typed case section (``casflutter.case.PlateSpec``)."""
+        pf = spec.planform
+        planform = Planform(pf.root_chord, pf.tip_chord, pf.sweep_deg, pf.semispan,
+                            pf.kink, pf.kink_chord)
+        mesh = mesh_planform(planform, tuple((r.name, r.end) for r in spec.regions),
+                             chordwise=spec.mesh.chordwise, spanwise=spec.mesh.spanwise)
+        regions = tuple(PlateRegion(r.name, Material(E1=r.E, nu12=r.nu, density=r.density,
+                                                     E2=r.E2, G12=r.G12, G13=r.G13,
+                                                     G23=r.G23), r.thickness)
+                        for r in spec.regions)
+        points = tuple(PlatePoint(p.name, (p.x, p.y, p.z)) for p in spec.points)
+        masses = tuple(LumpedMass(m.name, m.at, m.mass, m.offset, m.inertia)
+                       for m in spec.masses)
+        links = tuple(RigidLink(k.name, k.independent, k.dependents) for k in spec.links)
+        springs = tuple(Spring6(s.name, s.a, s.b, tuple(getattr(s, c)
+                                                        for c in SPRING_COMPONENTS))
+                        for s in spec.springs)
+        clamped = (tuple(np.flatnonzero(np.abs(mesh.nodes[:, 1]) <= 1e-12))
+                   if spec.clamped == "root" else ())
+        return cls(mesh, regions, points=points, masses=masses, links=links, springs=springs,
+                   clamped=clamped, symmetry=spec.symmetry, drilling=spec.drilling,
+                   n_modes=spec.modes, damping=spec.damping)
 
     # -- DOF bookkeeping -------------------------------------------------------------
     @property
@@ -428,7 +454,7 @@ class PlateModel:
         k = np.arange(len(xy))
         return cand[k, pick], np.clip(loc[k, pick], -1, 1)
 
-    def point_matrix(self, xy, quantity: str) -> sp.csr_matrix:
+    def interpolation_matrix(self, xy, quantity: str) -> sp.csr_matrix:
         """Rows (k, ndof) giving ``quantity`` at plate points xy (k, 2): a DOF name
         (u, v, w, tx, ty, tz) interpolated bilinearly, or "dw_dx", "dw_dy"."""
         elem, loc = self._locate(xy)
@@ -448,6 +474,28 @@ class PlateModel:
                              shape=(len(elem), self.n_full))
         return (full @ self.transformation()).tocsr()
 
+    @property
+    def semispan(self) -> float:
+        """Largest y of the plate (m)."""
+        return float(self.mesh.nodes[:, 1].max())
+
+    def point_matrix(self, y, quantity: str) -> sp.csr_matrix:
+        """Beam-like rows (len(y), ndof) at the local mid-chord of span stations y:
+        "heave" (w), "slope" (dw/dy) or "twist" (theta_y, nose up)."""
+        y = np.atleast_1d(np.asarray(y, float))
+        x = self._leading_edge(y) + 0.5 * self._chord(y)
+        q = {"heave": "w", "slope": "dw_dy", "twist": "ty"}[quantity]
+        return self.interpolation_matrix(np.column_stack([x, y]), q)
+
+    def _chord(self, y):
+        if self.mesh.planform is not None:
+            return self.mesh.planform.chord(y)
+        nodes = self.mesh.nodes
+        near = np.abs(nodes[None, :, 1] - np.asarray(y)[:, None])
+        mask = near <= near.min(axis=1, keepdims=True) + 1e-12
+        x = nodes[None, :, 0]
+        return np.where(mask, x, -np.inf).max(axis=1) - np.where(mask, x, np.inf).min(axis=1)
+
     def transfer(self, interface) -> sp.csr_matrix:
         """T (n_if, ndof) onto heave/pitch interface points (strip theory, DLM).
 
@@ -461,7 +509,7 @@ class PlateModel:
         y = np.array([d.y for d in interface.dofs])
         x = np.array([d.x for d in interface.dofs]) + self._leading_edge(y)
         xy = np.column_stack([x, y])
-        heave, pitch = self.point_matrix(xy, "w"), self.point_matrix(xy, "ty")
+        heave, pitch = self.interpolation_matrix(xy, "w"), self.interpolation_matrix(xy, "ty")
         is_heave = sp.diags((kinds == "heave").astype(float))
         return (is_heave @ heave + (sp.identity(len(kinds)) - is_heave) @ pitch).tocsr()
 
@@ -485,8 +533,8 @@ class PlateModel:
     def tip_quantities(self, phi) -> dict:
         """Tip leading-edge heave (m) and tip torsion theta_y (rad, nose up) of phi (ndof, m)."""
         le, mid = self._tip_points()
-        return {"tip_le_bending": np.asarray(self.point_matrix([le], "w") @ phi).ravel(),
-                "tip_torsion": np.asarray(self.point_matrix([mid], "ty") @ phi).ravel()}
+        return {"tip_le_bending": np.asarray(self.interpolation_matrix([le], "w") @ phi).ravel(),
+                "tip_torsion": np.asarray(self.interpolation_matrix([mid], "ty") @ phi).ravel()}
 
     def energy_fractions(self, phi, theta=None) -> np.ndarray:
         """Fraction of each mode's heave that is chordwise rotation (torsion), (m,).
