@@ -36,12 +36,7 @@ def build_structural(spec):
     if isinstance(spec, BeamSpec):
         return BeamModel.from_spec(spec)
     if isinstance(spec, PlateSpec):
-        try:
-            model = PlateModel.from_spec(spec)
-            model.structure()
-        except ValueError as exc:  # what only the mesh shows: e.g. two ends on one node
-            raise CaseError(f"structure: {exc}") from None
-        return model
+        return PlateModel.from_spec(spec)
     if isinstance(spec, TypicalSectionSpec):
         return TypicalSection.from_spec(spec)
     raise CaseError(f"structure: unsupported model {type(spec).__name__}")
@@ -119,6 +114,11 @@ def _source(case: Case) -> str:
 def build_modes(case: Case, structural) -> ModalBasis:
     """The case's retained normal modes of a structural model built from it."""
     n_modes = getattr(case.structure, "modes", 2)
+    if isinstance(structural, PlateModel):
+        try:
+            structural.structure()
+        except ValueError as exc:  # what only the mesh shows: e.g. two link ends on one node
+            raise CaseError(f"{_source(case)}: structure: {exc}") from None
     try:
         return normal_modes(structural.structure(), None, n_modes,
                             damping=case.structure.damping, describe=structural.describe_modes)

@@ -190,7 +190,10 @@ def _suggest(word: str, candidates) -> str:
     close = difflib.get_close_matches(str(word), [str(c) for c in candidates], n=1, cutoff=0.6)
     if close:
         return f"; did you mean {close[0]!r}?"
-    return "; expected one of: " + ", ".join(str(c) for c in candidates)
+    names = [str(c) for c in candidates]
+    if len(names) > 16:  # e.g. a plate's parameters: keep the message one readable line
+        return "; expected one of: " + ", ".join(names[:12]) + f", ... ({len(names) - 12} more)"
+    return "; expected one of: " + ", ".join(names)
 
 
 def _is_number(value) -> bool:
@@ -820,6 +823,11 @@ class PlateSpec(_ParametricSpec):
         if n_nodes > _PLATE_MAX_NODES:
             ctx.fail(_join(path, "mesh"), f"about {n_nodes} nodes exceed {_PLATE_MAX_NODES} "
                                           f"(6 DOFs each; the normal modes are solved dense)")
+        lines = max(self.mesh.spanwise, len(self.regions) + (pf.kink is not None)) + 1
+        free = (self.mesh.chordwise + 1) * (lines - (self.clamped == "root"))
+        if self.modes > 6 * (free + len(self.points)):
+            ctx.fail(_join(path, "modes"), f"must be <= the plate's free DOFs "
+                                           f"({6 * (free + len(self.points))}), got {self.modes}")
         if self.clamped == "none" and not any(s.b is None for s in self.springs):
             ctx.fail(_join(path, "clamped"), "none leaves the plate free: add ground springs "
                                              "(springs.<name> without b) or clamp the root")

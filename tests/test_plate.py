@@ -390,6 +390,8 @@ def test_plate_case_parameters_and_model():
      "carries no mass"),
     ({"structure__clamped": "none"}, "structure.clamped", "ground springs"),
     ({"structure__mesh__spanwise": 300}, "structure.mesh", "nodes exceed"),
+    ({"structure__mesh__spanwise": 1, "structure__mesh__chordwise": 1, "structure__modes": 100},
+     "structure.modes", "free DOFs"),
     ({"structure__planform__kink": 0.5}, "structure.planform.kink_chord", "together"),
     ({"structure__planform__kink": 0.5, "structure__planform__kink_chord": 1.2},
      "structure.planform.kink", "no kink"),
@@ -421,3 +423,18 @@ def test_plate_case_runs_modes_and_track(tmp_path, capsys):
     assert "1st bending" in out and (tmp_path / "mode_shapes.png").stat().st_size > 0
     assert main(["track", str(path), "--out", str(tmp_path)]) == 0
     assert "tracked modes [1, 2, 3, 4]" in capsys.readouterr().out
+
+
+def test_plate_problems_only_the_mesh_shows_are_case_errors(tmp_path, capsys):
+    """Two link dependents on one node: found when the model is built, reported as one
+    line naming the file and the section."""
+    import yaml
+
+    from casflutter.cli import main
+
+    data = _plate_case(structure__links__pylon__dependents=[[2.0, 2.0], [2.01, 2.0]])
+    path = tmp_path / "plate.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and f"{path}: structure: links.pylon:" in err

@@ -86,13 +86,13 @@ def normal_modes(structure, theta=None, n_modes: int = 6, *, damping: float = 0.
     theta = structure.pack() if theta is None else np.asarray(theta, dtype=float)
     K, M = structure.matrices(theta)
     if not (np.all(np.isfinite(K)) and np.all(np.isfinite(M))):
-        named = ", ".join(f"{k}={v:.6g}" for k, v in zip(structure.names, theta))
+        named = _named_values(structure, theta)
         raise NonPhysicalError(f"stiffness or mass matrix not finite at {named}")
     n_window = min(n_modes + (window if reference is not None else 0), K.shape[0])
     try:
         lam, vec = sla.eigh(K, M, subset_by_index=[0, n_window - 1])
     except sla.LinAlgError:
-        named = ", ".join(f"{k}={v:.6g}" for k, v in zip(structure.names, theta))
+        named = _named_values(structure, theta)
         raise NonPhysicalError(f"mass matrix not positive definite at {named}") from None
     if reference is None:
         keep = np.arange(n_modes)
@@ -112,7 +112,7 @@ def normal_modes(structure, theta=None, n_modes: int = 6, *, damping: float = 0.
     # an inertia 1e300 against a stiffness 1e6); report it instead of printing 0 Hz or NaN
     bad = ~(np.isfinite(lam) & (lam > 0)) | ~np.all(np.isfinite(vec), axis=0)
     if bad.any():
-        named = ", ".join(f"{k}={v:.6g}" for k, v in zip(structure.names, theta))
+        named = _named_values(structure, theta)
         raise NonPhysicalError(f"mode {int(np.argmax(bad)) + 1} has a non-positive or "
                                f"non-finite eigenvalue {lam[np.argmax(bad)]:.3g} "
                                f"(omega^2) at {named}")
@@ -120,6 +120,14 @@ def normal_modes(structure, theta=None, n_modes: int = 6, *, damping: float = 0.
     labels = tuple(describe(vec, theta)) if describe is not None else ()
     return ModalBasis(omega=omega, phi=vec, damping=np.full(omega.size, float(damping)),
                       theta=theta, labels=labels)
+
+
+def _named_values(structure, theta, limit: int = 8) -> str:
+    """``name=value, ...`` for messages; models with many parameters (plates) list the
+    first ``limit`` and count the rest, so the message stays one readable line."""
+    items = [f"{k}={v:.6g}" for k, v in zip(structure.names, theta)]
+    more = f", ... ({len(items) - limit} more)" if len(items) > limit else ""
+    return ", ".join(items[:limit]) + more
 
 
 def _refine(K, M, vec, lam):
@@ -132,7 +140,12 @@ def _refine(K, M, vec, lam):
     out = np.empty_like(vec)
     for j in range(vec.shape[1]):
         shifted = K - lam[j] * (1.0 + 1e-10) * M
-        v = np.linalg.solve(shifted, M @ vec[:, j])
+        try:
+            v = np.linalg.solve(shifted, M @ vec[:, j])
+        except np.linalg.LinAlgError:
+            # exactly singular: a zero eigenvalue (a mechanism), which the caller reports
+            out[:, j] = vec[:, j]
+            continue
         v /= np.sqrt(v @ M @ v)
         out[:, j] = v * np.sign(v @ M @ vec[:, j])
     lam = np.einsum("im,im->m", out, K @ out) / np.einsum("im,im->m", out, M @ out)
