@@ -438,3 +438,38 @@ def test_plate_problems_only_the_mesh_shows_are_case_errors(tmp_path, capsys):
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and f"{path}: structure: links.pylon:" in err
+
+
+def test_points_on_stretched_elements_are_found():
+    """Interpolation at random points of a mesh of long thin elements reproduces a
+    bilinear field and its slope exactly."""
+    model = PlateModel(rectangle_mesh(20.0, 1.0, 2, 40), (PlateRegion("plate", ALU, 0.01),))
+    rng = np.random.default_rng(1)
+    xy = rng.uniform([0.0, 0.0], [20.0, 1.0], (50, 2))
+    x, y = model.mesh.nodes.T
+    u = np.zeros((model.mesh.n_nodes, 6))
+    u[:, 2] = 0.1 + 0.02 * x - 0.3 * y
+    np.testing.assert_allclose(model.interpolation_matrix(xy, "w") @ u.ravel(),
+                               0.1 + 0.02 * xy[:, 0] - 0.3 * xy[:, 1], atol=1e-13)
+    np.testing.assert_allclose(model.interpolation_matrix(xy, "dw_dx") @ u.ravel(), 0.02,
+                               atol=1e-13)
+
+
+def test_sparse_normal_modes_equal_the_dense_ones(monkeypatch):
+    """Above SPARSE_ABOVE DOFs normal_modes uses shift-invert Lanczos: on a small wing with
+    the threshold lowered it gives the dense path's modes (also when matched to a
+    reference)."""
+    from casflutter.structure import modes
+
+    structure = _small_wing().structure()
+    dense = normal_modes(structure, None, 5)
+    monkeypatch.setattr(modes, "SPARSE_ABOVE", 50)
+    sparse = normal_modes(structure, None, 5)
+    np.testing.assert_allclose(sparse.omega, dense.omega, rtol=1e-10)
+    np.testing.assert_allclose(sparse.phi, dense.phi, atol=1e-8 * np.abs(dense.phi).max())
+    theta = structure.pack({"regions.tip.thickness": 0.011})
+    matched = normal_modes(structure, theta, 5, reference=dense)
+    monkeypatch.setattr(modes, "SPARSE_ABOVE", 10**6)
+    np.testing.assert_allclose(matched.omega,
+                               normal_modes(structure, theta, 5, reference=dense).omega,
+                               rtol=1e-10)

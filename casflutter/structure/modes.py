@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from scipy.optimize import linear_sum_assignment
 
 from casflutter.errors import NonPhysicalError
@@ -84,16 +86,8 @@ def normal_modes(structure, theta=None, n_modes: int = 6, *, damping: float = 0.
     lowest ``n_modes + window``) and sign-aligned.
     """
     theta = structure.pack() if theta is None else np.asarray(theta, dtype=float)
-    K, M = structure.matrices(theta)
-    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(M))):
-        named = _named_values(structure, theta)
-        raise NonPhysicalError(f"stiffness or mass matrix not finite at {named}")
-    n_window = min(n_modes + (window if reference is not None else 0), K.shape[0])
-    try:
-        lam, vec = sla.eigh(K, M, subset_by_index=[0, n_window - 1])
-    except sla.LinAlgError:
-        named = _named_values(structure, theta)
-        raise NonPhysicalError(f"mass matrix not positive definite at {named}") from None
+    n_window = min(n_modes + (window if reference is not None else 0), structure.ndof)
+    K, M, lam, vec = _lowest_pairs(structure, theta, n_window)
     if reference is None:
         keep = np.arange(n_modes)
         vec = vec[:, keep]
@@ -122,6 +116,43 @@ def normal_modes(structure, theta=None, n_modes: int = 6, *, damping: float = 0.
                       theta=theta, labels=labels)
 
 
+#: above this many DOFs the modes come from sparse shift-invert Lanczos instead of dense
+#: eigh (beams stay below it: at most 1500 DOFs; a 2112-DOF plate: 0.2 s instead of 3 s)
+SPARSE_ABOVE = 1500
+
+
+def _lowest_pairs(structure, theta, n_window):
+    """(K, M, lambda (n_window,), vectors) of the lowest eigenpairs; K, M dense or, for
+    large structures, sparse CSC."""
+    sparse = structure.ndof > SPARSE_ABOVE and n_window < structure.ndof // 2
+    if sparse:
+        from casflutter.structure.sensitivity import sparse_matrices
+
+        K, M = sparse_matrices(structure, theta)
+        finite = np.all(np.isfinite(K.data)) and np.all(np.isfinite(M.data))
+    else:
+        K, M = structure.matrices(theta)
+        finite = np.all(np.isfinite(K)) and np.all(np.isfinite(M))
+    if not finite:
+        named = _named_values(structure, theta)
+        raise NonPhysicalError(f"stiffness or mass matrix not finite at {named}")
+    try:
+        if not sparse:
+            lam, vec = sla.eigh(K, M, subset_by_index=[0, n_window - 1])
+        else:
+            lam, vec = spla.eigsh(K, n_window, M, sigma=0.0, which="LM", tol=1e-13)
+            order = np.argsort(lam)
+            lam, vec = lam[order], vec[:, order]
+            vec = vec / np.sqrt(np.einsum("im,im->m", vec, M @ vec))
+    except sla.LinAlgError:
+        named = _named_values(structure, theta)
+        raise NonPhysicalError(f"mass matrix not positive definite at {named}") from None
+    except (RuntimeError, spla.ArpackError) as exc:  # singular K: a mechanism
+        named = _named_values(structure, theta)
+        raise NonPhysicalError(f"no eigenvalues about 0 ({exc}) at {named}") from None
+    return K, M, lam, vec
+
+
 def _named_values(structure, theta, limit: int = 8) -> str:
     """``name=value, ...`` for messages; models with many parameters (plates) list the
     first ``limit`` and count the rest, so the message stays one readable line."""
@@ -141,8 +172,9 @@ def _refine(K, M, vec, lam):
     for j in range(vec.shape[1]):
         shifted = K - lam[j] * (1.0 + 1e-10) * M
         try:
-            v = np.linalg.solve(shifted, M @ vec[:, j])
-        except np.linalg.LinAlgError:
+            v = (spla.splu(sp.csc_matrix(shifted)).solve(M @ vec[:, j]) if sp.issparse(K)
+                 else np.linalg.solve(shifted, M @ vec[:, j]))
+        except (np.linalg.LinAlgError, RuntimeError):
             # exactly singular: a zero eigenvalue (a mechanism), which the caller reports
             out[:, j] = vec[:, j]
             continue

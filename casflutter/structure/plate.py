@@ -431,9 +431,20 @@ class PlateModel:
         xy = np.atleast_2d(np.asarray(xy, float))
         X = self.mesh.nodes[self.mesh.elements]                       # (ne, 4, 2)
         centre = X.mean(axis=1)
-        size = np.max(np.linalg.norm(X - centre[:, None], axis=2), axis=1)
         cand = np.argsort(np.linalg.norm(xy[:, None] - centre[None], axis=2), axis=1)
-        cand = cand[:, : min(8, len(centre))]                         # (k, c) nearest elements
+        elem, loc, ok = self._inverse_map(xy, cand[:, : min(8, len(centre))], X)
+        if not ok.all():   # stretched elements: search every element for the few left
+            e2, l2, ok2 = self._inverse_map(xy[~ok], cand[~ok], X)
+            elem[~ok], loc[~ok], ok[~ok] = e2, l2, ok2
+        if not ok.all():
+            bad = xy[np.argmin(ok)]
+            raise ValueError(f"point ({bad[0]:.4g}, {bad[1]:.4g}) m lies outside the plate")
+        return elem, loc
+
+    @staticmethod
+    def _inverse_map(xy, cand, X):
+        """Newton on the bilinear map of the candidate elements cand (k, c) of each point:
+        (element, local coordinates, found) per point."""
         Xc = X[cand]                                                  # (k, c, 4, 2)
         loc = np.zeros(cand.shape + (2,))
         for _ in range(12):                                           # Newton on the map
@@ -446,13 +457,9 @@ class PlateModel:
             loc = loc - np.linalg.solve(np.swapaxes(J, -1, -2), res[..., None])[..., 0]
             loc = np.clip(loc, -2.0, 2.0)
         inside = np.all(np.abs(loc) <= 1 + 1e-7, axis=-1)
-        ok = inside.any(axis=1)
-        if not ok.all():
-            bad = xy[np.argmin(ok)]
-            raise ValueError(f"point ({bad[0]:.4g}, {bad[1]:.4g}) m lies outside the plate")
         pick = np.argmax(inside, axis=1)
         k = np.arange(len(xy))
-        return cand[k, pick], np.clip(loc[k, pick], -1, 1)
+        return cand[k, pick], np.clip(loc[k, pick], -1, 1), inside.any(axis=1)
 
     def interpolation_matrix(self, xy, quantity: str) -> sp.csr_matrix:
         """Rows (k, ndof) giving ``quantity`` at plate points xy (k, 2): a DOF name
