@@ -104,6 +104,13 @@ def test_leissa_clamped_square_plate():
     assert richardson == pytest.approx(35.99, rel=1e-3)
 
 
+def test_no_shear_locking():
+    """MITC4 does not lock: a 16 x 16 clamped plate gives the same lambda_1 at a/h = 1e4 as
+    at a/h = 1e3 (a locking element stiffens without bound as h -> 0)."""
+    thin, thinner = _square(16, "clamped", t=1e-3)[0], _square(16, "clamped", t=1e-4)[0]
+    assert thinner == pytest.approx(thin, rel=1e-3)
+
+
 def test_leissa_cantilever_square_plate():
     """Cantilever square plate (one edge clamped), nu = 0.3: lambda = 3.494, 8.547, 21.44
     (Leissa, NASA SP-160, 1969). Leissa's values are Ritz upper bounds; the converged
@@ -418,9 +425,11 @@ def test_plate_case_runs_modes_and_track(tmp_path, capsys):
 
     path = tmp_path / "plate.yaml"
     path.write_text(yaml.safe_dump(PLATE_CASE))
-    assert main(["modes", str(path), "--out", str(tmp_path)]) == 0
+    assert main(["modes", str(path), "--out", str(tmp_path), "--parameter",
+                 "regions.root.E", "--range", "6e10", "8e10", "--steps", "3"]) == 0
     out = capsys.readouterr().out
     assert "1st bending" in out and (tmp_path / "mode_shapes.png").stat().st_size > 0
+    assert (tmp_path / "mode_variation.png").stat().st_size > 0
     assert main(["track", str(path), "--out", str(tmp_path)]) == 0
     assert "tracked modes [1, 2, 3, 4]" in capsys.readouterr().out
 
@@ -473,3 +482,25 @@ def test_sparse_normal_modes_equal_the_dense_ones(monkeypatch):
     np.testing.assert_allclose(matched.omega,
                                normal_modes(structure, theta, 5, reference=dense).omega,
                                rtol=1e-10)
+
+
+def test_planform_mesh_follows_the_outline():
+    """Kink and region boundaries are node lines, the chord at the kink is the given one,
+    and the element areas add up to the area of the kinked outline."""
+    plan = Planform(4.0, 1.0, 35.0, 5.0, kink=0.3, kink_chord=2.5)
+    mesh = mesh_planform(plan, (("root", 0.45), ("pylon", 0.6), ("tip", 1.0)), chordwise=5,
+                         spanwise=13)
+    y = np.unique(mesh.nodes[:, 1])
+    for eta in (0.3, 0.45, 0.6):
+        assert np.min(np.abs(y - eta * 5.0)) < 1e-12
+    at_kink = mesh.nodes[np.abs(mesh.nodes[:, 1] - 1.5) < 1e-12, 0]
+    assert np.ptp(at_kink) == pytest.approx(2.5) and at_kink.min() == pytest.approx(
+        1.5 * np.tan(np.radians(35.0)))
+    X = mesh.nodes[mesh.elements]
+    area = 0.5 * np.abs(np.sum(X[:, :, 0] * np.roll(X[:, :, 1], -1, 1)
+                               - np.roll(X[:, :, 0], -1, 1) * X[:, :, 1], axis=1))
+    assert area.sum() == pytest.approx(0.5 * 1.5 * (4.0 + 2.5) + 0.5 * 3.5 * (2.5 + 1.0))
+    centre_y = X[:, :, 1].mean(axis=1) / 5.0
+    names = np.array(mesh.region_names)[mesh.region]
+    assert np.all(names[centre_y < 0.45] == "root") and np.all(names[centre_y > 0.6] == "tip")
+    assert set(names[(centre_y > 0.45) & (centre_y < 0.6)]) == {"pylon"}
