@@ -504,3 +504,26 @@ def test_planform_mesh_follows_the_outline():
     names = np.array(mesh.region_names)[mesh.region]
     assert np.all(names[centre_y < 0.45] == "root") and np.all(names[centre_y > 0.6] == "tip")
     assert set(names[(centre_y > 0.45) & (centre_y < 0.6)]) == {"pylon"}
+
+
+def test_store_on_ground_springs_is_a_rigid_body():
+    """A store point alone (plate fully clamped), CG on the point or offset by r: its
+    6x6 mass is m [1, -[r]x]^T [1, -[r]x] + blockdiag(0, I_cg) (the rigid body's kinetic
+    energy) and its stiffness diag(k) of the ground spring."""
+    from casflutter.structure.connections import skew
+
+    mesh = rectangle_mesh(1.0, 1.0, 1, 1)
+    k = np.array([1e6, 2e6, 3e6, 4e5, 5e5, 6e5])
+    inertia = np.array([[10.0, 0.0, 1.0], [0.0, 20.0, 0.0], [1.0, 0.0, 30.0]])
+    for offset in ((0.0, 0.0, 0.0), (0.3, -0.2, 0.5)):
+        model = PlateModel(mesh, (PlateRegion("plate", ALU, 0.01),),
+                           points=(PlatePoint("s", (0.5, 0.5, -1.0)),),
+                           masses=(LumpedMass("s", "s", 100.0, offset, inertia),),
+                           springs=(Spring6("g", "s", None, tuple(k)),),
+                           clamped=tuple(range(mesh.n_nodes)))
+        K, M = model.structure().matrices()
+        R = np.hstack([np.eye(3), -skew(offset)])
+        M_exact = 100.0 * R.T @ R
+        M_exact[3:, 3:] += inertia
+        np.testing.assert_allclose(M, M_exact, atol=1e-12 * np.abs(M_exact).max())
+        np.testing.assert_allclose(K, np.diag(k), atol=1e-6)
