@@ -663,6 +663,8 @@ class PlateRegionSpec(_ParametricSpec):
                                 desc="transverse shear modulus xz (null: as G12)")
     G23: float | None = declare("float", default=None, ge=1e4, le=1e13, units="Pa",
                                 desc="transverse shear modulus yz (null: as G12)")
+    angle_deg: float = declare("float", default=0.0, ge=-180, le=180, units="deg",
+                               desc="material direction 1 from the x axis (aft) towards y")
 
 
 @_spec

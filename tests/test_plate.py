@@ -39,7 +39,12 @@ def _sparse_modes(model, k):
 
 
 # -- patch tests --------------------------------------------------------------------------
-@pytest.mark.parametrize("material", [ALU, ORTHO], ids=["isotropic", "orthotropic"])
+ORTHO_30 = Material(E1=130e9, E2=9e9, nu12=0.3, G12=5e9, G13=5e9, G23=3e9, density=1600.0,
+                    angle_deg=30.0)
+
+
+@pytest.mark.parametrize("material", [ALU, ORTHO, ORTHO_30],
+                         ids=["isotropic", "orthotropic", "orthotropic-30deg"])
 def test_patch_constant_curvature_and_membrane_strain(material):
     """Boundary nodes take an exact state of constant curvature and membrane strain (zero
     transverse shear and drilling strain); the free interior nodes of a distorted mesh
@@ -527,3 +532,28 @@ def test_store_on_ground_springs_is_a_rigid_body():
         M_exact[3:, 3:] += inertia
         np.testing.assert_allclose(M, M_exact, atol=1e-12 * np.abs(M_exact).max())
         np.testing.assert_allclose(K, np.diag(k), atol=1e-6)
+
+
+def test_material_axes_rotate_the_moduli():
+    """An isotropic lamina is the same at any angle; an orthotropic one at 90 deg is the
+    lamina with E1 and E2 (and G13, G23) swapped; at 30 deg it keeps the strain energy of
+    a strain given in its own axes."""
+    iso = Material.isotropic(70e9, 0.3, 2700.0)
+    turned = Material(E1=70e9, nu12=0.3, density=2700.0, angle_deg=37.0)
+    np.testing.assert_allclose(turned.plane_stress(), iso.plane_stress(), atol=1e-14)
+    np.testing.assert_allclose(turned.transverse_shear(), iso.transverse_shear(), atol=1e-14)
+    o = ORTHO
+    at90 = Material(E1=o.E1, E2=o.E2, nu12=o.nu12, G12=o.G12, G13=o.G13, G23=o.G23,
+                    density=o.density, angle_deg=90.0)
+    swapped = Material(E1=o.E2, E2=o.E1, nu12=o.nu12 * o.E2 / o.E1, G12=o.G12, G13=o.G23,
+                       G23=o.G13, density=o.density)
+    np.testing.assert_allclose(at90.plane_stress() * o.E1, swapped.plane_stress() * o.E2,
+                               atol=1e-6 * o.E1)
+    np.testing.assert_allclose(at90.transverse_shear() * o.E1,
+                               swapped.transverse_shear() * o.E2, atol=1e-6 * o.E1)
+    at30 = Material(E1=o.E1, E2=o.E2, nu12=o.nu12, G12=o.G12, G13=o.G13, G23=o.G23,
+                    density=o.density, angle_deg=30.0)
+    c, s = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
+    e1 = np.array([1e-3, 0.0, 0.0])              # pure strain along the fibre direction
+    plate = np.array([c * c, s * s, 2 * c * s]) * 1e-3
+    assert plate @ at30.plane_stress() @ plate == pytest.approx(e1 @ o.plane_stress() @ e1)

@@ -232,7 +232,8 @@ class PlateModel:
                              chordwise=spec.mesh.chordwise, spanwise=spec.mesh.spanwise)
         regions = tuple(PlateRegion(r.name, Material(E1=r.E, nu12=r.nu, density=r.density,
                                                      E2=r.E2, G12=r.G12, G13=r.G13,
-                                                     G23=r.G23), r.thickness)
+                                                     G23=r.G23, angle_deg=r.angle_deg),
+                                     r.thickness)
                         for r in spec.regions)
         points = tuple(PlatePoint(p.name, (p.x, p.y, p.z)) for p in spec.points)
         masses = tuple(LumpedMass(m.name, m.at, m.mass, m.offset, m.inertia)

@@ -18,7 +18,9 @@ quadrilaterals (node 4 = node 3): the bilinear map degenerates to the linear tri
 the MITC tying on the zero-length edge gives a zero covariant strain, exact for the
 constant-strain and constant-curvature states (both patch tests pass, tests/test_plate.py).
 
-Every element matrix is returned normalised by the region's scaling so that the plate's
+The drilling penalty takes G12 of the material axes whatever the angle (it only has to
+give theta_z a stiffness of the membrane's order). Every element matrix is returned
+normalised by the region's scaling so that the plate's
 K and M stay affine in the named region parameters (docs/theory.md, plates):
 
     K = E t^3/12 K_bend + E t (K_membrane + K_shear + K_drill),   M = rho t M_t + rho t^3/12 M_r
@@ -44,9 +46,10 @@ U, V, W, TX, TY, TZ = range(6)
 
 @dataclass(frozen=True)
 class Material:
-    """Linear elastic lamina in the plate axes (MAT8-like); isotropic when E2 = E1, etc.
+    """Linear elastic lamina (MAT8-like); isotropic when E2 = E1, etc.
 
-    E1, E2, G12, G13, G23 in Pa, density in kg/m^3; nu12 the major Poisson ratio.
+    E1, E2, G12, G13, G23 in Pa, density in kg/m^3; nu12 the major Poisson ratio;
+    ``angle_deg`` the direction 1 measured from the plate's x axis towards y.
     """
 
     E1: float
@@ -56,6 +59,7 @@ class Material:
     G12: float | None = None
     G13: float | None = None
     G23: float | None = None
+    angle_deg: float = 0.0
 
     @classmethod
     def isotropic(cls, E: float, nu: float, density: float) -> "Material":
@@ -72,17 +76,28 @@ class Material:
         if self.nu12**2 * self.E2 / self.E1 >= 1.0:
             raise ValueError("material: nu12^2 E2/E1 must be < 1 (positive definite)")
 
+    def _rotations(self):
+        c, s = np.cos(np.radians(self.angle_deg)), np.sin(np.radians(self.angle_deg))
+        # material strains (e_1, e_2, g_12) from plate strains (e_x, e_y, g_xy), and
+        # (g_13, g_23) from (g_xz, g_yz)
+        T = np.array([[c * c, s * s, c * s], [s * s, c * c, -c * s],
+                      [-2 * c * s, 2 * c * s, c * c - s * s]])
+        return T, np.array([[c, s], [-s, c]])
+
     def plane_stress(self) -> np.ndarray:
-        """Reduced stiffness Q / E1 (3, 3) in (e_x, e_y, g_xy)."""
+        """Reduced stiffness Q / E1 (3, 3) in the plate's (e_x, e_y, g_xy)."""
         e2 = self.E2 / self.E1
         nu21 = self.nu12 * e2
         d = 1.0 - self.nu12 * nu21
-        return np.array([[1.0 / d, nu21 / d, 0.0], [nu21 / d, e2 / d, 0.0],
-                         [0.0, 0.0, self.G12 / self.E1]])
+        Q = np.array([[1.0 / d, nu21 / d, 0.0], [nu21 / d, e2 / d, 0.0],
+                      [0.0, 0.0, self.G12 / self.E1]])
+        T, _ = self._rotations()
+        return T.T @ Q @ T
 
     def transverse_shear(self) -> np.ndarray:
-        """diag(G13, G23) / E1 (2, 2)."""
-        return np.diag([self.G13, self.G23]) / self.E1
+        """Transverse shear moduli / E1 (2, 2) in the plate's (g_xz, g_yz)."""
+        _, R = self._rotations()
+        return R.T @ np.diag([self.G13, self.G23]) @ R / self.E1
 
 
 def shape_functions(xi, eta):
