@@ -557,3 +557,51 @@ def test_material_axes_rotate_the_moduli():
     e1 = np.array([1e-3, 0.0, 0.0])              # pure strain along the fibre direction
     plate = np.array([c * c, s * s, 2 * c * s]) * 1e-3
     assert plate @ at30.plane_stress() @ plate == pytest.approx(e1 @ o.plane_stress() @ e1)
+
+
+# -- plate against beam on the same doublet lattice -------------------------------------------
+def _equivalent_cases():
+    """A rectangular orthotropic plate wing (span direction stiff, E2 = E1, nu = 0) and a
+    beam with its EI, mass and pitch inertia about mid-chord, GJ tuned to the plate's
+    first torsion frequency (the clamped plate's root restrains warping); same DLM."""
+    c, s, t, m = 1.8288, 6.096, 0.1, 35.71
+    EI, GJ_plate = 9.77e6, 0.987e6
+    aero = {"model": "dlm", "chordwise": 4, "spanwise": 12, "lags": 4}
+    flight = {"speed": 150.0, "density": 1.225,
+              "sweep": {"parameter": "speed", "start": 150.0, "stop": 240.0, "steps": 10}}
+    E = 12 * EI / (t**3 * c)
+    plate = {"name": "plate", "aero": aero, "flight": flight, "structure": {
+        "model": "plate", "modes": 4,
+        "planform": {"root_chord": c, "tip_chord": c, "semispan": s},
+        "mesh": {"chordwise": 4, "spanwise": 12},
+        "regions": {"wing": {"end": 1.0, "E": E, "E2": E, "nu": 0.0,
+                             "G12": 3 * GJ_plate / (t**3 * c), "G13": E / 2.6,
+                             "G23": E / 2.6, "angle_deg": 90.0, "density": m / (t * c),
+                             "thickness": t}}}}
+    beam = {"name": "beam", "aero": aero, "flight": flight, "structure": {
+        "model": "beam", "semispan": s, "chord": c, "elastic_axis": 0.5,
+        "centre_of_gravity": 0.5, "mass_per_length": m, "I_alpha": m * c**2 / 12,
+        "EI": EI, "GJ": GJ_plate, "elements": 12, "modes": 4}}
+    return plate, beam
+
+
+def test_plate_and_equivalent_beam_flutter_alike_on_the_dlm():
+    """An independent check of the plate's interface transfer (heave w, pitch theta_y at
+    the strip points) and its signs: with matched bending and torsion frequencies the
+    plate and the beam reach flutter at the same speed on the same doublet lattice
+    (measured 0.02 % apart on 6 x 20 panels; here 4 x 12, 1 %)."""
+    from casflutter.api import build_model, track_case
+    from casflutter.case import parse_case
+
+    plate_case, beam_case = _equivalent_cases()
+    plate = build_model(parse_case(plate_case))
+    f_plate = plate.basis.omega[:2]
+    beam_case["structure"]["GJ"] *= (f_plate[1] / build_model(
+        parse_case(beam_case)).basis.omega[1]) ** 2
+    beam = build_model(parse_case(beam_case))
+    np.testing.assert_allclose(beam.basis.omega[:2], f_plate, rtol=2e-3)
+    onsets = []
+    for model in (plate, beam):
+        tracked = track_case(model)
+        onsets.append([c.value for c in tracked.crossings if c.kind == "onset"][0])
+    assert onsets[0] == pytest.approx(onsets[1], rel=1e-2)
