@@ -13,8 +13,8 @@ import numpy as np
 
 from casflutter.aero.base import Interface, InterfaceDof
 from casflutter.aero.strip import StripTheory, wagner_lags
-from casflutter.case import (BeamSpec, Case, ModalSpec, NastranSpec, TypicalSectionSpec,
-                             WingboxSpec, load_case)
+from casflutter.case import (BeamSpec, Case, ModalSpec, NastranSpec, PlateSpec,
+                             TypicalSectionSpec, WingboxSpec, load_case)
 from casflutter.errors import CaseError, ConvergenceError, NonPhysicalError
 from casflutter.flight import isa
 from casflutter.stability.divergence import solve_divergence
@@ -24,6 +24,7 @@ from casflutter.stability.system import CoupledSystem
 from casflutter.stability.tracking import track
 from casflutter.structure.beam import BeamModel
 from casflutter.structure.modes import ModalBasis, normal_modes
+from casflutter.structure.plate import PlateModel
 from casflutter.structure.section import TypicalSection
 from casflutter.structure.wingbox import WingboxBeam
 
@@ -35,13 +36,15 @@ __all__ = ["Model", "build_model", "build_modes", "build_structural", "build_aer
 
 
 def build_structural(spec, source: str | None = None):
-    """Structural model (BeamModel, TypicalSection, WingboxBeam, FrameModel from a BDF or
-    ModalModel from modal data) from its case section. ``source`` (the case file) prefixes the
+    """Structural model (BeamModel, TypicalSection, WingboxBeam, PlateModel, FrameModel from
+    a BDF or ModalModel from modal data) from its case section. ``source`` (the case file) prefixes the
     errors of reading an imported structure's file."""
     if isinstance(spec, BeamSpec):
         return BeamModel.from_spec(spec)
     if isinstance(spec, WingboxSpec):
         return WingboxBeam.from_spec(spec)
+    if isinstance(spec, PlateSpec):
+        return PlateModel.from_spec(spec)
     if isinstance(spec, TypicalSectionSpec):
         return TypicalSection.from_spec(spec)
     if isinstance(spec, (NastranSpec, ModalSpec)):
@@ -135,17 +138,24 @@ def build_aero(spec, structural):
             raise CaseError("aero.model: dlm needs a beam structure (a wing planform)")
         from casflutter.aero.dlm import DoubletLattice, reduced_frequency_grid
 
-        y0, y1, chord, x_ref = wing_planform(structural)
-        if abs(y0) > 1e-9 * max(1.0, abs(y1)):
-            raise CaseError(f"structure.reference_grids: the doublet-lattice wing starts at "
-                            f"y = 0, the reference line at y = {y0:.4g}")
-
         k = reduced_frequency_grid(spec.k_max, spec.frequencies)
         constrain = (None if spec.constrain_k is None else
                      min(k[1:], key=lambda kk: abs(kk - spec.constrain_k)))
-        return DoubletLattice(semispan=y1, root_chord=chord,
-                              x_ref=x_ref / chord, taper=spec.taper,
-                              sweep_deg=spec.sweep_deg, dihedral_deg=spec.dihedral_deg,
+        if isinstance(structural, PlateModel):
+            # the lattice takes the plate's outline (case.py checks it is a trapezoid);
+            # strip reference points at the quarter chord (any chord point is exact for
+            # the rigid strip sections of the spline)
+            pf = structural.mesh.planform
+            geometry = dict(semispan=pf.semispan, root_chord=pf.root_chord, x_ref=0.25,
+                            taper=pf.tip_chord / pf.root_chord, sweep_deg=pf.sweep_deg)
+        else:
+            y0, y1, chord, x_ref = wing_planform(structural)
+            if abs(y0) > 1e-9 * max(1.0, abs(y1)):
+                raise CaseError(f"structure.reference_grids: the doublet-lattice wing starts "
+                                f"at y = 0, the reference line at y = {y0:.4g}")
+            geometry = dict(semispan=y1, root_chord=chord, x_ref=x_ref / chord,
+                            taper=spec.taper, sweep_deg=spec.sweep_deg)
+        return DoubletLattice(**geometry, dihedral_deg=spec.dihedral_deg,
                               chordwise=spec.chordwise, spanwise=spec.spanwise,
                               reduced_frequencies=k, lags=spec.lags, constrain=constrain,
                               rfa=spec.rfa, symmetric=spec.symmetric)
@@ -208,6 +218,11 @@ def _source(case: Case) -> str:
 def build_modes(case: Case, structural) -> ModalBasis:
     """The case's retained normal modes of a structural model built from it."""
     n_modes = getattr(case.structure, "modes", 2)
+    if isinstance(structural, PlateModel):
+        try:
+            structural.structure()
+        except ValueError as exc:  # what only the mesh shows: e.g. two link ends on one node
+            raise CaseError(f"{_source(case)}: structure: {exc}") from None
     ndof = structural.structure().ndof
     if n_modes > ndof:
         raise CaseError(f"{_source(case)}: structure.modes: must be <= the free DOFs "
@@ -413,6 +428,12 @@ def surface_displacements(model: Model, *, chordwise: int = 9):
     structural = model.structural
     if isinstance(structural, WingboxBeam):
         return _wingbox_surface(model, chordwise)
+    if isinstance(structural, PlateModel):
+        # the plate's own mesh; heave w at its nodes
+        n = structural.mesh.n_nodes
+        points = np.column_stack([structural.mesh.nodes, np.zeros(n)])
+        heave = structural.transformation()[2: 6 * n: 6]
+        return points, structural.mesh.elements, np.asarray(heave @ model.basis.phi).T
     if isinstance(structural, BeamModel):
         y = np.linspace(0.0, structural.semispan, structural.elements + 1)   # the nodes
         chord = structural.chord
