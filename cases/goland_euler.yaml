@@ -25,7 +25,7 @@ aero:
   section: parabolic4
   level: coarse
   alpha_deg: 0.0
-  backend: krylov
+  backend: auto
   cache_dir: out/goland_euler/cache
 
 flight:

@@ -43,7 +43,7 @@ aero:
   section: parabolic4
   level: coarse
   alpha_deg: 0.0
-  backend: krylov
+  backend: auto
   cache_dir: out/goland_store_euler/cache
 
 flight:

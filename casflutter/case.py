@@ -1538,9 +1538,10 @@ class Euler3DSpec(_Spec):
                                     desc="root twist (nose up, about the elastic axis)")
     twist_tip_deg: float = declare("float", default=0.0, ge=-20, le=20, units="deg",
                                    desc="tip twist (linear in span)")
-    backend: str = declare("choice", default="krylov", choices=EULER_BACKENDS,
-                           desc="linear-solver backend (krylov: FGMRES with block ILU(0), "
-                                "no factorisation)")
+    backend: str = declare("choice", default="auto", choices=EULER_BACKENDS,
+                           desc="auto: steady steps by FGMRES with block ILU(0), the "
+                                "stability resolvent by sparse LU per shift; krylov: both "
+                                "by FGMRES; pardiso/superlu: both direct")
     cache_dir: Path | None = declare("path", default=None,
                                      desc="cache folder (relative to the case file)")
 
@@ -2272,7 +2273,8 @@ _SCHEMA_SECTIONS = (
     ("structure (model: nastran)", "NastranSpec"), ("structure (model: modal)", "ModalSpec"),
     ("structure (model: plate)", "PlateSpec"), ("structure.planform", "PlanformSpec"),
     ("structure.mesh", "PlateMeshSpec"), ("structure.regions.<name>", "PlateRegionSpec"),
-    ("structure.points.<name>", "PlatePointSpec"), ("structure.masses.<name>", "PlateMassSpec"),
+    ("structure.points.<name>", "PlatePointSpec"),
+    ("structure.masses.<name> (plate)", "PlateMassSpec"),
     ("structure.links.<name>", "PlateLinkSpec"), ("structure.springs.<name> (plate)", "PlateSpringSpec"),
     ("aero (model: strip)", "StripSpec"), ("aero.section", "SectionSpec"),
     ("aero (model: euler)", "EulerSpec"), ("aero (model: euler3d)", "Euler3DSpec"),

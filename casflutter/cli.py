@@ -186,8 +186,11 @@ def cmd_schema(args):
         from difflib import get_close_matches
 
         close = get_close_matches(args.section, schema_sections(), n=1)
+        # the section list is long (one per structure and aero model): name the groups
+        groups = sorted({name.split(".")[0] for name in schema_sections()})
         hint = f"; did you mean {close[0]!r}?" if close else (
-            "; sections: " + ", ".join(schema_sections()))
+            f"; sections are {', '.join(groups)} and their subsections "
+            f"('casflutter schema' lists them)")
         raise CaseError(f"section: unknown schema section {args.section!r}{hint}")
     print(schema_markdown() if args.markdown else describe_schema(args.section))
     return 0

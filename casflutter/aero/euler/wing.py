@@ -64,9 +64,12 @@ class EulerWing:
     alpha_deg : float
         Free-stream angle to the grid x axis.
     backend : str
-        Linear solver of the steady Newton steps and the resolvent ("auto": sparse direct;
-        "krylov": FGMRES preconditioned by block ILU(0), no factorisation -- the choice
-        beyond the tiny grid, where a direct LU of the 3D Jacobian costs minutes).
+        "auto" and "krylov": the steady Newton steps by FGMRES with block ILU(0) of each
+        step's matrix (no factorisation: measured 6x faster than a direct LU per step on
+        the tiny grid); "pardiso" or "superlu": direct steps. The resolvent of the
+        stability analysis (the case's choice, see api.build_model) is direct for "auto"
+        -- the modal series needs 2 m K right-hand sides per shift, which one LU serves
+        far cheaper than as many Krylov solves -- and FGMRES for "krylov".
     cache_dir : path, optional
         Steady states (npz keyed by a hash of grid, flow and scheme).
     """
@@ -157,10 +160,10 @@ class EulerWing:
                 w0 = prolong_wing(res.w, self._levels[k - 1][0], fv)
             r0 = float(np.linalg.norm(fv.residual(fv.uniform_state(mach, self.alpha_deg),
                                                   mach, self.alpha_deg, X)))
+            direct = self.backend in ("pardiso", "superlu")
             res = solve_steady(fv, mach, self.alpha_deg, X, w0=w0, r0=r0, rtol=rtol,
-                               maxiter=maxiter, backend=self.backend,
-                               preconditioner="ilu0" if self.backend == "krylov" else "lu1",
-                               pivot=(0.25, 0.0))
+                               maxiter=maxiter, backend=self.backend if direct else "krylov",
+                               preconditioner="ilu0", pivot=(0.25, 0.0))
             steps.append(res.n_steps)
             if not res.success:
                 break
