@@ -234,6 +234,11 @@ def build_modes(case: Case, structural) -> ModalBasis:
         raise NonPhysicalError(f"{_source(case)}: structure: {exc}") from None
 
 
+#: largest 3D Euler fluid operator (unknowns) whose shifted resolvent is factored directly
+#: under ``aero.backend: auto`` (the tiny wing grid: 25 600)
+EULER3D_DIRECT_MAX = 60_000
+
+
 def build_model(case: Case | str) -> Model:
     """Build the model of a case (a :class:`Case` or the path of a YAML file)."""
     if not isinstance(case, Case):
@@ -251,6 +256,10 @@ def build_model(case: Case | str) -> Model:
     # the Krylov backend carries over to the resolvent solves; every other Euler backend
     # name only concerns the steady solve (the resolvent keeps "auto": dense when small)
     backend = "krylov" if getattr(case.aero, "backend", "auto") == "krylov" else "auto"
+    if case.aero.model == "euler3d" and backend == "auto" and operators.n_fluid > EULER3D_DIRECT_MAX:
+        # a complex LU of the 3D operator takes ~1 GB at 26k unknowns (tiny) and grows as
+        # n^(4/3): beyond this size the resolvent solves are FGMRES with block ILU(0)
+        backend = "krylov"
     system = CoupledSystem(operators, structural.transfer(operators.interface), backend=backend)
     return Model(case=case, structural=structural, basis=basis, aero=aero, system=system,
                  flight=flight)

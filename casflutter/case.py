@@ -1540,8 +1540,9 @@ class Euler3DSpec(_Spec):
                                    desc="tip twist (linear in span)")
     backend: str = declare("choice", default="auto", choices=EULER_BACKENDS,
                            desc="auto: steady steps by FGMRES with block ILU(0), the "
-                                "stability resolvent by sparse LU per shift; krylov: both "
-                                "by FGMRES; pardiso/superlu: both direct")
+                                "stability resolvent by sparse LU per shift up to 60k "
+                                "unknowns (tiny grid), FGMRES beyond; krylov: both by "
+                                "FGMRES; pardiso/superlu: both direct")
     cache_dir: Path | None = declare("path", default=None,
                                      desc="cache folder (relative to the case file)")
 

@@ -45,8 +45,7 @@ LABEL = {"1": "route 1", "2": "route 1+2"}
 
 
 def case_at(case, *, level, mach=None):
-    aero = dataclasses.replace(case.aero, level=level,
-                               cache_dir=(ROOT / "out" / "goland_store_euler" / "cache"))
+    aero = dataclasses.replace(case.aero, level=level)     # the case's steady-state cache
     flight = case.flight if mach is None else dataclasses.replace(case.flight, mach=mach)
     return dataclasses.replace(case, aero=aero, flight=flight)
 
