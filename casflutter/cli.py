@@ -9,6 +9,7 @@ solver failures are reported and give exit code 1.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import json
 import math
@@ -359,13 +360,6 @@ def _rfa_and_pk_cross_check(model, tracked, points, out) -> int:
 
 
 def cmd_uq(args):
-    from casflutter.api import build_model, track_case
-    from casflutter.uq.adapt import uncertain_set
-    from casflutter.uq.interval import interval
-    from casflutter.uq.montecarlo import monte_carlo
-    from casflutter.uq.perturbation import perturbation
-    from casflutter.uq.progress import ProgressReporter
-
     case = _check_output_dir(args.case, args.out)
     settings = case.analyses.uq
     method = args.method or settings.method
@@ -374,7 +368,8 @@ def cmd_uq(args):
     if quantity != "damping" and method not in ("interval", "fuzzy"):
         raise CaseError("--quantity: applies to --method interval and fuzzy only")
     for flag, given in (("--samples", args.samples is not None), ("--resume", args.resume),
-                        ("--workers", args.workers is not None)):
+                        ("--workers", args.workers is not None),
+                        ("--scheduler", args.scheduler is not None)):
         if given and method not in ("montecarlo", "sobol"):
             raise CaseError(f"{flag}: applies to --method montecarlo and sobol only "
                             f"(method is {method!r})")
@@ -399,6 +394,44 @@ def cmd_uq(args):
                                 "least two parameters (one carries all the variance)")
             n *= len(case.uncertain) + 2     # Saltelli's design: n (p + 2) rows
         _check_sample_stores(case, args, route_arg, n, prefix=method)
+    with _dask_scheduler(args) as client:
+        return _uq_run(args, case, method, route_arg, client)
+
+
+@contextlib.contextmanager
+def _dask_scheduler(args):
+    """The Dask client of ``--scheduler``, connected before any work (or None)."""
+    if args.scheduler is None:
+        yield None
+        return
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise CaseError("--scheduler: needs Dask distributed, which is not installed "
+                        "(pip install 'casflutter[distributed]')") from None
+    from casflutter.uq.parallel import dask_client
+
+    stack = contextlib.ExitStack()
+    try:
+        client = stack.enter_context(dask_client(args.scheduler,
+                                                 args.workers or os.cpu_count() or 1))
+    except OSError as exc:
+        raise CaseError(f"--scheduler: cannot connect to {args.scheduler}: "
+                        f"{' '.join(str(exc).split())}") from None
+    with stack:
+        yield client
+
+
+def _uq_run(args, case, method, route_arg, client):
+    from casflutter.api import build_model, track_case
+    from casflutter.uq.adapt import uncertain_set
+    from casflutter.uq.interval import interval
+    from casflutter.uq.montecarlo import monte_carlo
+    from casflutter.uq.perturbation import perturbation
+    from casflutter.uq.progress import ProgressReporter
+
+    settings = case.analyses.uq
+    quantity = getattr(args, "quantity", None) or "damping"
     model = build_model(case)
     uset = uncertain_set(model.case)
     out = _output_dir(model, args.out)
@@ -452,7 +485,7 @@ def cmd_uq(args):
                                  seed=settings.seed, method=settings.sampling, flight=flight,
                                  mode=onset.mode, path=out / f"montecarlo_route{route}.jsonl",
                                  resume=args.resume, workers=args.workers or 1,
-                                 progress=ProgressReporter(sys.stderr),
+                                 scheduler=client, progress=ProgressReporter(sys.stderr),
                                  builder=build_model)
             print(result.summary())
             if result.n_failed:
@@ -464,8 +497,8 @@ def cmd_uq(args):
                            quantity="damping", seed=settings.seed, method=settings.sampling,
                            flight=flight, mode=onset.mode,
                            path=out / f"sobol_route{route}.jsonl", resume=args.resume,
-                           workers=args.workers or 1, progress=ProgressReporter(sys.stderr),
-                           builder=build_model)
+                           workers=args.workers or 1, scheduler=client,
+                           progress=ProgressReporter(sys.stderr), builder=build_model)
             print(result.summary())
             _save_json(result, out / f"sobol_route{route}.json")
         elif method == "fuzzy":
@@ -584,6 +617,17 @@ def _integer(lo, hi):
     return parse
 
 
+_SCHEDULER = re.compile(r"(?:(?:tcp|tls|ucx|ws|wss)://)?(?:\[[0-9A-Fa-f:.]+\]|[\w.-]+):\d{1,5}")
+
+
+def _scheduler_address(text):
+    """'local' or a Dask scheduler address [tcp|tls|ucx|ws|wss://]HOST:PORT (argparse type)."""
+    if text == "local" or _SCHEDULER.fullmatch(text):
+        return text
+    raise argparse.ArgumentTypeError(f"must be 'local' or a Dask scheduler address "
+                                     f"tcp://HOST:PORT, got {text!r}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from casflutter.case import SweepSpec, UQSpec
 
@@ -652,7 +696,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="montecarlo: continue the stored run of the same design")
     p.add_argument("--workers", type=_integer(1, 256),
-                   help="montecarlo: worker processes (default 1)")
+                   help="montecarlo/sobol: worker processes (default 1; with --scheduler "
+                        "local, the cluster's workers, default the CPU count)")
+    p.add_argument("--scheduler", type=_scheduler_address,
+                   help="montecarlo/sobol: evaluate on Dask distributed, 'local' (a local "
+                        "cluster of processes) or a scheduler address tcp://HOST:PORT")
     p.add_argument("--out")
     p.set_defaults(func=cmd_uq)
     return parser

@@ -124,7 +124,11 @@ def _one_line_error(capsys, rc, *texts):
      ["--samples: applies to --method montecarlo and sobol only"]),
     (["uq", "STORE", "--method", "interval", "--resume"],
      ["--resume: applies to --method montecarlo and sobol only"]),
-    (["uq", "STORE", "--scheduler", "bogus://x"], ["unrecognized arguments: --scheduler"]),
+    (["uq", "STORE", "--scheduler", "bogus://x"],
+     ["--scheduler: must be 'local' or a Dask scheduler address tcp://HOST:PORT, got "
+      "'bogus://x'"]),
+    (["uq", "STORE", "--method", "interval", "--scheduler", "local"],
+     ["--scheduler: applies to --method montecarlo and sobol only"]),
     (["uq", "STORE", "--method", "mc"], ["--method: invalid choice: 'mc'"]),
     (["steady", "GOLAND"], ["goland.yaml: aero.model: steady is for CFD models"]),
     (["nonsense"], ["command: invalid choice: 'nonsense'"]),
@@ -258,3 +262,38 @@ def test_uq_sobol_per_route(tmp_path, capsys):
     assert main(["uq", str(CASES / "goland_store.yaml"), "--method", "sobol",
                  "--out", str(tmp_path / "one")]) == 2
     assert "at least two parameters" in capsys.readouterr().err
+
+
+def test_scheduler_that_does_not_answer_is_refused_before_the_run(tmp_path, capsys,
+                                                                  monkeypatch):
+    dask = pytest.importorskip("dask")
+    pytest.importorskip("dask.distributed")
+    import socket
+
+    import casflutter.api
+
+    monkeypatch.setattr(casflutter.api, "build_model", lambda *a: (_ for _ in ()).throw(
+        AssertionError("model built")))
+    with socket.socket() as s:          # a free local port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    argv = ["uq", str(CASES / "goland_store.yaml"), "--method", "montecarlo", "--route", "1",
+            "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path)]
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        _one_line_error(capsys, main(argv),
+                        f"--scheduler: cannot connect to tcp://127.0.0.1:{port}")
+
+
+def test_montecarlo_on_a_local_dask_cluster_from_the_command_line(tmp_path, capsys):
+    pytest.importorskip("dask.distributed")
+    from casflutter.uq.store import read_store
+
+    base = ["uq", str(CASES / "goland_store.yaml"), "--method", "montecarlo", "--route", "1",
+            "--samples", "4", "--out"]
+    assert main(base + [str(tmp_path / "serial")]) == 0
+    assert main(base + [str(tmp_path / "dask"), "--scheduler", "local", "--workers", "2"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("4 converged, 0 failed") == 2
+    serial, dask = (read_store(tmp_path / d / "montecarlo_route1.jsonl")[1]
+                    for d in ("serial", "dask"))
+    assert [r.to_dict() for r in serial] == [r.to_dict() for r in dask]

@@ -219,7 +219,8 @@ COMMAND_FLAGS = {
     "check": ["--bogus"], "schema": ["--markdown"],
     "modes": ["--parameter", "--range", "--steps", "--out"], "steady": ["--out"],
     "track": ["--method", "--out"], "flutter": ["--route", "--out"],
-    "uq": ["--method", "--route", "--quantity", "--samples", "--resume", "--workers", "--out"],
+    "uq": ["--method", "--route", "--quantity", "--samples", "--resume", "--workers",
+           "--scheduler", "--out"],
 }
 
 

@@ -184,3 +184,40 @@ def test_interval_ipopt_vs_vertices_and_random_points(model, flight):
     assert iv.active_lower == ("store.x:lower",) and iv.active_upper == ("store.x:upper",)
     # the linearised estimate sits close (the response is nearly linear over +-3 sigma)
     assert abs(iv.linearised.minimum - iv.lower) < 0.05 * (iv.upper - iv.lower)
+
+
+def test_monte_carlo_on_a_dask_local_cluster_equals_the_serial_run(model, flight, tmp_path):
+    # workers are separate processes that rebuild the model from the case file: the
+    # samples must come back bit for bit as the in-process run computes them, and the
+    # store written from the Dask results must resume like any other
+    distributed = pytest.importorskip("dask.distributed")
+    import os
+
+    us = uncertain_set(model.case)
+    ctx = context(model, us, route="1", flight=flight)
+    serial = monte_carlo(model, us, 6, seed=3, route="1", ctx=ctx)
+    path = tmp_path / "dask.jsonl"
+
+    def stop_after_3(done, total):
+        if done == 3:
+            raise KeyboardInterrupt
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        pids = set(client.run(os.getpid).values())
+        assert len(pids) == 2 and os.getpid() not in pids
+        with pytest.raises(KeyboardInterrupt):   # killed after 3 samples
+            monte_carlo(model, us, 6, seed=3, route="1", flight=flight, scheduler=client,
+                        builder=build_model, path=path, progress=stop_after_3)
+        assert len(read_store(path)[1]) == 3
+        seen = []
+        dask = monte_carlo(model, us, 6, seed=3, route="1", flight=flight,
+                           scheduler=client, builder=build_model, path=path, resume=True,
+                           progress=lambda d, t: seen.append(t))
+    assert seen[-1] == 3 and dask.n_converged == 6
+    assert np.array_equal(serial.values, dask.values)
+    assert np.array_equal(serial.frequency, dask.frequency)
+    assert np.array_equal(serial.theta, dask.theta)
+    with pytest.raises(ValueError, match="a Dask scheduler needs .* builder"):
+        monte_carlo(model, us, 2, route="1", flight=flight, scheduler="local")

@@ -9,7 +9,10 @@ flagged and counted; the statistics use the converged ones and say how many fail
 With ``path`` every finished sample is appended to a `SampleStore` (JSON Lines, fsynced)
 whose header pins the run (case, route, quantity, flight, design hash); ``resume=True``
 continues a killed run without repeating or losing samples. ``workers > 1`` evaluates in
-spawned processes; each rebuilds the model from the case file (Callbacks do not unpickle).
+spawned processes, ``scheduler`` on Dask distributed (a local cluster of processes, a
+scheduler address or a Client); either way each worker process rebuilds the model from the
+case file once (Callbacks do not unpickle) and the results come back to this process, which
+alone writes the store.
 """
 
 from __future__ import annotations
@@ -115,8 +118,9 @@ def _task(ctx):
 
 def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str = "damping",
                 seed: int = 0, method: str = "random", flight=None, mode: int = 2,
-                path=None, resume: bool = False, workers: int = 1, progress=None,
-                builder=None, terms: int = 4, ctx=None, design=None) -> MonteCarloResult:
+                path=None, resume: bool = False, workers: int = 1, scheduler=None,
+                progress=None, builder=None, terms: int = 4, ctx=None,
+                design=None) -> MonteCarloResult:
     """Monte Carlo of ``quantity`` by ``route`` over ``n`` seeded samples of ``uset``.
 
     Parameters
@@ -129,6 +133,9 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
     path : JSON Lines result file; ``resume`` continues an existing one (same header)
     workers : >1 evaluates in that many spawned processes (model rebuilt from the case
         file by ``builder``, e.g. ``casflutter.api.build_model``; required then)
+    scheduler : evaluate on Dask distributed: "local" (a LocalCluster of ``workers``
+        single-threaded processes), a scheduler address ("tcp://host:port") or a
+        ``dask.distributed.Client``; needs ``builder`` as for ``workers > 1``
     progress : ``progress(done, total)`` callback (e.g. a ProgressReporter)
     ctx : a prebuilt UQContext for in-process runs (skips the mean solve)
     design : (n, p) parameter rows to evaluate instead of the seeded sample (e.g. Saltelli's
@@ -157,10 +164,11 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
         def on_result(index, th, result):
             memory[index] = result
 
-    if workers > 1:
+    if workers > 1 or scheduler is not None:
         source = getattr(model.case, "source_path", None)
         if source is None or builder is None:
-            raise ValueError("workers > 1 needs a model built from a case file "
+            what = "workers > 1" if scheduler is None else "a Dask scheduler"
+            raise ValueError(f"{what} needs a model built from a case file "
                              "(model.case.source_path) and a picklable builder "
                              "(casflutter.api.build_model) to rebuild it in each worker")
         factory = SampleTask(builder, source, uset, ctx.route.name, quantity, fl, mode, terms)
@@ -173,7 +181,8 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
     t0 = time.perf_counter()
     try:
         summary = run_samples(factory, todo, theta[todo].reshape(len(todo), uset.size),
-                              workers=workers, on_result=on_result, progress=progress)
+                              workers=workers, scheduler=scheduler, on_result=on_result,
+                              progress=progress)
     finally:
         if store is not None:
             records = {r.index: {"values": r.values, "converged": r.converged}

@@ -43,6 +43,7 @@ __all__ = [
     "SINGLE_THREAD_ENV",
     "RunSummary",
     "WorkerSetupError",
+    "dask_client",
     "normalise_result",
     "run_samples",
 ]
@@ -267,6 +268,22 @@ def _dask_client(scheduler, workers):
         return client, contextlib.closing(client)
     raise ValueError(f"scheduler must be 'local', a scheduler address or a Client, not "
                      f"{scheduler!r}")
+
+
+@contextlib.contextmanager
+def dask_client(scheduler, workers: int = 1):
+    """A Dask ``Client`` for ``scheduler`` ("local", an address or a Client), closed after.
+
+    "local" starts a LocalCluster of ``workers`` single-threaded worker processes (no
+    dashboard) and closes it on exit; an address connects to a running scheduler; a Client
+    passed in is yielded as is and left open. Connecting to an address that does not
+    answer raises OSError (distributed's timeout, ``distributed.comm.timeouts.connect``).
+    Reusing one client over several `run_samples` calls skips the cluster start-up
+    (seconds) and lets the workers keep their tasks' imports warm.
+    """
+    client, owner = _dask_client(scheduler, workers)
+    with owner:
+        yield client
 
 
 def _run_dask(task_factory, items, deliver, workers, scheduler):
