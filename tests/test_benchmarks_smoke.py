@@ -1,4 +1,4 @@
-"""Smoke test of benchmarks/stability.py: the --quick run writes a complete, consistent JSON."""
+"""Smoke tests of the benchmarks: the --quick runs write complete, consistent JSON records."""
 
 import importlib.util
 import json
@@ -95,3 +95,55 @@ def test_quick_dlm_benchmark_writes_a_consistent_record(tmp_path):
         assert key in flutter
     assert [row["lags"] for row in record["lag_convergence"]] == [2, 4]
     assert record["panel_convergence"][0]["grid"] == [4, 12]
+
+
+def _scaling_module():
+    spec = importlib.util.spec_from_file_location(
+        "bench_scaling", Path(__file__).resolve().parents[1] / "benchmarks" / "scaling.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_quick_scaling_benchmark_sizes_and_samples(tmp_path):
+    # every (n_f, method) in its own subprocess with its memory; the Monte Carlo counts
+    out = tmp_path / "scaling.json"
+    _scaling_module().main(["--quick", "--parts", "sizes", "samples", "--out", str(out)])
+    record = json.loads(out.read_text())
+    assert record["benchmark"] == "scaling" and record["quick"]
+    (size,) = record["sizes"]
+    methods = size["methods"]
+    assert set(methods) == {"eigs", "exact", "series", "hopf"}
+    for name, r in methods.items():
+        assert r["success"], (name, r)
+        assert r["wall"] > 0 and r["lu"] >= 1 and r["solves"] > 0
+        assert r["peak_rss_MB"] >= r["rss_before_MB"] > 0
+        assert r["method_MB"] is None or r["method_MB"] >= 0
+        if name != "eigs":
+            assert r["wall_ratio_vs_eigs"] > 0
+    assert methods["eigs"]["lu"] == 1
+    # the exact Schur eigenvalue is the full matrix's; the series one is approximate
+    assert methods["exact"]["rel_diff_vs_eigs"] <= 1e-8
+    assert methods["series"]["rel_diff_vs_eigs"] <= 1e-3
+    # the Hopf point of the perturbed wing stays near the strip-only 137.4 m/s
+    assert abs(methods["hopf"]["speed"] / 137.4 - 1) < 0.05
+    runs = record["samples"]["runs"]
+    assert [(r["quantity"], r["n"]) for r in runs] == [
+        ("damping", 4), ("damping", 8), ("flutter", 4), ("flutter", 8)]
+    assert all(not r["skipped"] and r["n_converged"] == r["n"] and r["per_sample"] > 0
+               for r in runs)
+
+
+@pytest.mark.slow
+def test_quick_scaling_benchmark_workers(tmp_path):
+    pytest.importorskip("dask.distributed")
+    out = tmp_path / "scaling.json"
+    _scaling_module().main(["--quick", "--parts", "parallel", "--out", str(out)])
+    (p,) = json.loads(out.read_text())["parallel"]
+    assert set(p["runs"]) == {"serial", "processes", "dask", "dask_warm"}
+    assert all(p["identical_to_serial"].values()) and len(p["identical_to_serial"]) == 3
+    for name, r in p["runs"].items():
+        assert r["n_converged"] == p["n"]
+        if name != "serial":
+            assert r["efficiency"] == pytest.approx(
+                p["runs"]["serial"]["wall"] / (2 * r["wall"]))
