@@ -25,7 +25,12 @@
     whole ``monte_carlo`` call (the mean solve in the caller, worker start-up, the model
     rebuilt in each worker, the samples); the Dask cluster's start is timed apart and the
     Dask run is repeated on the warm cluster. Parallel efficiency = T_serial / (2 T). The
-    three runs must return bit-identical samples.
+    three runs must return bit-identical samples. Because the machine is shared, two
+    load-independent companions are recorded: ``cpu_ratio`` = CPU seconds of the serial
+    run / CPU seconds of the parallel one (caller + workers; 1 = going parallel added no
+    work), and the free cores found by a probe (`capacity`: a CPU-bound loop alone and as
+    2 concurrent processes, before and after the workload), with
+    ``efficiency_vs_free_cores`` = T_serial / (min(free cores, 2) T).
 
 The machine is shared: only ratios measured in the same run mean anything; the load
 average is recorded per part. Run ``python benchmarks/scaling.py`` (~5 min on 2 cores),
@@ -267,6 +272,37 @@ def workloads(names, n_store: int, n_isogai: int, isogai_level: str, folder: Pat
     return out
 
 
+_SPIN = "s = 0\nfor i in range(15_000_000):\n    s += i\n"
+
+
+def capacity(workers: int) -> dict:
+    """Cores this machine gives us now: a CPU-bound loop (~1.5 s) run alone and as
+    ``workers`` concurrent processes; ``cores`` = workers T_1 / T_workers (1 .. workers)."""
+    def run(k):
+        t = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", _SPIN]) for _ in range(k)]
+        for proc in procs:
+            proc.wait()
+        return time.perf_counter() - t
+
+    t1 = run(1)
+    tk = run(workers)
+    return {"t_1": t1, "t_workers": tk, "cores": workers * t1 / tk}
+
+
+def _cpu(who) -> float:
+    u = resource.getrusage(who)
+    return u.ru_utime + u.ru_stime
+
+
+def _worker_cpu(client) -> float:
+    """CPU seconds used so far by every worker process of a Dask client (0 without)."""
+    if client is None:
+        return 0.0
+    usage = client.run(resource.getrusage, resource.RUSAGE_SELF)
+    return float(sum(u.ru_utime + u.ru_stime for u in usage.values()))
+
+
 def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dict:
     """(c): one workload serial, on ``workers`` processes and on a Dask LocalCluster."""
     t0 = time.perf_counter()
@@ -278,15 +314,25 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
           "seed": seed, "flight": flight}
     n = work["n"]
     load0 = _load()
+    probe = [capacity(workers)]
     runs = {}
 
-    def timed(label, **extra):
+    def timed(label, client=None, **extra):
+        """One run: wall time and CPU seconds of this process, its reaped children
+        (the process pool) and, with a Dask client, of every worker process."""
+        c0 = _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
+        w0 = _worker_cpu(client)
         t = time.perf_counter()
+        if client is not None:
+            extra["scheduler"] = client
         r = monte_carlo(model, us, n, **kw, **extra)
-        runs[label] = {"wall": time.perf_counter() - t, "n_converged": r.n_converged,
-                       "workers": extra.get("workers", 1 if "scheduler" not in extra
-                                            else workers)}
-        print(f"{work['name']} {label}: {runs[label]['wall']:.2f} s", flush=True)
+        wall = time.perf_counter() - t
+        cpu = (_cpu(resource.RUSAGE_SELF) - c0[0], _cpu(resource.RUSAGE_CHILDREN) - c0[1],
+               _worker_cpu(client) - w0)
+        runs[label] = {"wall": wall, "n_converged": r.n_converged,
+                       "workers": 1 if label == "serial" else workers,
+                       "cpu": sum(cpu), "cpu_caller": cpu[0], "cpu_workers": cpu[1] + cpu[2]}
+        print(f"{work['name']} {label}: {wall:.2f} s, {sum(cpu):.2f} CPU s", flush=True)
         return r
 
     serial = timed("serial")
@@ -301,8 +347,8 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
         client = Client(cluster)
         start = time.perf_counter() - t
         try:
-            cold = timed("dask", scheduler=client, builder=build_model)
-            warm = timed("dask_warm", scheduler=client, builder=build_model)
+            cold = timed("dask", client=client, builder=build_model)
+            warm = timed("dask_warm", client=client, builder=build_model)
         finally:
             client.close()
             cluster.close()
@@ -310,11 +356,18 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
         runs["dask"]["wall_with_cluster_start"] = runs["dask"]["wall"] + start
         same["dask"] = bool(np.array_equal(serial.values, cold.values, equal_nan=True))
         same["dask_warm"] = bool(np.array_equal(serial.values, warm.values, equal_nan=True))
+    probe.append(capacity(workers))
+    cores = float(np.mean([c["cores"] for c in probe]))
     t_serial = runs["serial"]["wall"]
     for label, r in runs.items():
         if label != "serial":
             r["speedup"] = t_serial / r["wall"]
             r["efficiency"] = t_serial / (workers * r["wall"])
+            # against the cores the probe found free (the machine is shared)
+            r["efficiency_vs_free_cores"] = t_serial / (min(cores, workers) * r["wall"])
+            # CPU seconds of the serial run over those of this one: 1 = no work added
+            # by going parallel; bounds the efficiency reachable on idle cores
+            r["cpu_ratio"] = runs["serial"]["cpu"] / r["cpu"]
     if "dask" in runs:
         runs["dask"]["efficiency_with_cluster_start"] = (
             t_serial / (workers * runs["dask"]["wall_with_cluster_start"]))
@@ -322,7 +375,8 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
             "route": work["route"], "quantity": work["quantity"], "mode": work["mode"],
             "speed": work["speed"], "n": n, "workers": workers, "model_build": build,
             "serial_per_sample": t_serial / n, "identical_to_serial": same,
-            "load_average": [load0, _load()], "runs": runs}
+            "load_average": [load0, _load()], "capacity": probe, "free_cores": cores,
+            "runs": runs}
 
 
 # --------------------------------------------------------------------------- report
@@ -349,10 +403,12 @@ def table(record: dict) -> str:
             else f"{1e3 * r['per_sample']:.2f} ms/sample, {r['wall']:.2f} s"))
     lines.append("(c) workers: wall s, efficiency T_serial / (n T)")
     for p in record["parallel"]:
-        cells = [f"{k} {v['wall']:.2f} s" + (f" ({v['efficiency']:.2f})" if "efficiency"
+        cells = [f"{k} {v['wall']:.2f} s" + (f" (eff {v['efficiency']:.2f}, cpu ratio "
+                                              f"{v['cpu_ratio']:.2f})" if "efficiency"
                                               in v else "")
                  for k, v in p["runs"].items()]
-        lines.append(f"  {p['workload']} ({p['n']} samples): " + ", ".join(cells)
+        lines.append(f"  {p['workload']} ({p['n']} samples, {p['free_cores']:.2f} free "
+                     f"cores): " + ", ".join(cells)
                      + f"; identical {p['identical_to_serial']}")
     return "\n".join(lines)
 
@@ -382,7 +438,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--parallel", nargs="+", default=["store", "isogai"],
                         choices=["store", "isogai"], help="workloads of part (c)")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--store-samples", type=int, default=400)
+    parser.add_argument("--store-samples", type=int, default=1000)
     parser.add_argument("--isogai-samples", type=int, default=200)
     parser.add_argument("--isogai-level", default="coarse",
                         choices=["tiny", "coarse", "medium", "fine"])

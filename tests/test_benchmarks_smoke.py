@@ -147,3 +147,5 @@ def test_quick_scaling_benchmark_workers(tmp_path):
         if name != "serial":
             assert r["efficiency"] == pytest.approx(
                 p["runs"]["serial"]["wall"] / (2 * r["wall"]))
+            assert r["cpu_workers"] > 0 and 0 < r["cpu_ratio"] == pytest.approx(
+                p["runs"]["serial"]["cpu"] / r["cpu"])

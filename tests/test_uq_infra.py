@@ -397,12 +397,26 @@ def test_bad_task_result_is_a_failed_sample():
 
 def test_dask_local_matches_in_process():
     pytest.importorskip("dask.distributed")
-    th = np.linspace(-1, 1, 8).reshape(4, 2)
+    # cheap samples go out in chunks (a Dask task costs ~10 ms): fewer tasks than samples,
+    # every sample delivered once, the same results as in process, a failure kept
+    th = np.linspace(-1, 1, 120).reshape(60, 2)
     a, b = {}, {}
-    run_samples(QuadraticFactory(), range(4), th, on_result=_collect(a))
-    run_samples(QuadraticFactory(), range(4), th, workers=2, scheduler="local",
-                on_result=_collect(b))
+    run_samples(QuadraticFactory(fail_above=0.9), range(60), th, on_result=_collect(a))
+    summary = run_samples(QuadraticFactory(fail_above=0.9), range(60), th, workers=2,
+                          scheduler="local", on_result=_collect(b))
     assert a == b
+    assert summary.n_done == 60 and summary.n_failed == 3
+    assert summary.backend == "dask" and 60 > summary.tasks >= 8
+
+
+def test_dask_chunk_size():
+    from casflutter.uq.parallel import DASK_TASK_SECONDS, _chunk_size
+
+    assert _chunk_size(None, 1000, 2) == 1                    # nothing timed yet
+    assert _chunk_size(DASK_TASK_SECONDS / 10, 1000, 2) == 10
+    assert _chunk_size(1e-9, 1000, 2) == 125                  # a quarter of a worker's share
+    assert _chunk_size(1e-9, 5, 2) == 1
+    assert _chunk_size(10.0, 1000, 2) == 1                    # expensive samples: one each
 
 
 # -- progress ---------------------------------------------------------------------------------

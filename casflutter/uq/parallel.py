@@ -69,6 +69,7 @@ class RunSummary:
     elapsed_s: float
     workers: int
     backend: str
+    tasks: int = 0     # units of work sent out (Dask sends cheap samples in chunks)
 
     @property
     def success(self) -> bool:
@@ -87,7 +88,7 @@ class RunSummary:
         return {"n_requested": self.n_requested, "n_done": self.n_done,
                 "n_converged": self.n_converged, "n_failed": self.n_failed,
                 "elapsed_s": self.elapsed_s, "workers": self.workers,
-                "backend": self.backend}
+                "backend": self.backend, "tasks": self.tasks}
 
 
 def normalise_result(result) -> dict:
@@ -157,8 +158,13 @@ def _pool_eval(index: int, theta, token: str):
     return index, _evaluate(_worker_task(None, token), theta)
 
 
-def _dask_eval(task_factory, token: str, index: int, theta):
-    return index, _evaluate(_worker_task(task_factory, token), theta)
+def _dask_eval(task_factory, token: str, chunk):
+    """Evaluate a chunk of (index, theta) in a Dask worker: ([(index, result)], seconds
+    spent on the samples, the task's one-time build excluded)."""
+    task = _worker_task(task_factory, token)
+    t0 = time.perf_counter()
+    out = [(index, _evaluate(task, theta)) for index, theta in chunk]
+    return out, time.perf_counter() - t0
 
 
 @contextlib.contextmanager
@@ -185,18 +191,9 @@ def _run_inprocess(task_factory, items, deliver, workers):
         deliver(index, theta, _evaluate(task, theta))
 
 
-def _windowed(submit, wait_some, items, window, deliver, thetas_by_index, cancel=None):
+def _windowed(submit, wait_some, items, window, deliver, thetas_by_index):
     """Keep at most ``window`` tasks in flight; deliver results as they complete."""
     pending = set()
-    try:
-        _windowed_loop(submit, wait_some, items, window, deliver, thetas_by_index, pending)
-    except BaseException:
-        if cancel is not None and pending:
-            cancel(pending)
-        raise
-
-
-def _windowed_loop(submit, wait_some, items, window, deliver, thetas_by_index, pending):
     it = iter(items)
     exhausted = False
     while True:
@@ -286,19 +283,67 @@ def dask_client(scheduler, workers: int = 1):
         yield client
 
 
+# A Dask task costs ~10 ms of scheduling and transfer (measured: 400 no-op tasks on a
+# 2-worker LocalCluster, 3-4 s); cheap samples (strip theory: 5-30 ms) are sent in chunks
+# sized from the measured time per sample to take about this long.
+DASK_TASK_SECONDS = 0.25
+
+
+def _chunk_size(per_sample, remaining: int, n_workers: int) -> int:
+    """Samples in the next Dask task: one until a sample has been timed, then enough for
+    ~DASK_TASK_SECONDS, but at most a quarter of each worker's share of what is left
+    (load balance at the end; a killed run loses only what is in flight)."""
+    if per_sample is None:
+        return 1
+    want = int(DASK_TASK_SECONDS / max(per_sample, 1e-6))
+    return max(1, min(want, remaining // (4 * n_workers)))
+
+
 def _run_dask(task_factory, items, deliver, workers, scheduler):
     client, owner = _dask_client(scheduler, workers)
     from dask.distributed import wait
 
     token = uuid.uuid4().hex
     thetas_by_index = dict(items)
+    tasks = 0
     with owner:
         n_workers = max(len(client.scheduler_info().get("workers", {})), workers, 1)
-        _windowed(lambda i, th: client.submit(_dask_eval, task_factory, token, i, th,
-                                              pure=False),
-                  lambda fs: wait(fs, return_when="FIRST_COMPLETED"),
-                  items, 4 * n_workers, deliver, thetas_by_index,
-                  cancel=lambda fs: client.cancel(list(fs)))
+        window = 4 * n_workers
+        timed = {"samples": 0, "seconds": 0.0}
+        position = 0
+        pending = set()
+        try:
+            while True:
+                while position < len(items) and len(pending) < window:
+                    per_sample = (timed["seconds"] / timed["samples"] if timed["samples"]
+                                  else None)
+                    size = _chunk_size(per_sample, len(items) - position, n_workers)
+                    chunk = items[position:position + size]
+                    position += size
+                    pending.add(client.submit(_dask_eval, task_factory, token, chunk,
+                                              pure=False))
+                    tasks += 1
+                if not pending:
+                    return tasks
+                done, rest = wait(pending, return_when="FIRST_COMPLETED")
+                pending = set(rest)
+                error = None
+                for fut in done:
+                    try:
+                        results, seconds = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - setup error: raise after
+                        error = error or exc
+                        continue
+                    timed["samples"] += len(results)
+                    timed["seconds"] += seconds
+                    for index, result in results:
+                        deliver(index, thetas_by_index[index], result)
+                if error is not None:
+                    raise error
+        except BaseException:
+            if pending:
+                client.cancel(list(pending))
+            raise
 
 
 def run_samples(task_factory: Callable[[], Callable], indices: Sequence[int], thetas, *,
@@ -369,9 +414,10 @@ def run_samples(task_factory: Callable[[], Callable], indices: Sequence[int], th
             progress(counts["done"], total)
 
     t0 = time.perf_counter()
+    tasks = total
     if scheduler is not None:
         backend = "dask"
-        _run_dask(task_factory, items, deliver, int(workers), scheduler)
+        tasks = _run_dask(task_factory, items, deliver, int(workers), scheduler)
     elif workers == 1 or total <= 1:
         backend = "in-process"
         _run_inprocess(task_factory, items, deliver, 1)
@@ -383,4 +429,4 @@ def run_samples(task_factory: Callable[[], Callable], indices: Sequence[int], th
                       n_converged=counts["converged"],
                       n_failed=counts["done"] - counts["converged"], elapsed_s=elapsed,
                       workers=1 if backend == "in-process" else int(workers),
-                      backend=backend)
+                      backend=backend, tasks=tasks)
