@@ -23,6 +23,10 @@ them again. Pools use the "spawn" start method: forking a parent that has loaded
 or a threaded BLAS is unsafe, and a forked BLAS keeps the parent's thread count.
 Dask workers get the same variables from distributed's ``nanny.pre-spawn-environ``
 default (and, for ``scheduler="local"``, from the cluster's ``env``).
+
+Dask: a task costs ~10 ms of scheduling and transfer, more than a strip-theory sample, so
+after the first samples are timed, samples go out in chunks of about `DASK_TASK_SECONDS`
+(results are still delivered, and so stored, as each chunk returns).
 """
 
 from __future__ import annotations
