@@ -33,7 +33,7 @@
     ``efficiency_vs_free_cores`` = T_serial / (min(free cores, 2) T).
 
 The machine is shared: only ratios measured in the same run mean anything; the load
-average is recorded per part. Run ``python benchmarks/scaling.py`` (~5 min on 2 cores),
+average is recorded per part. Run ``python benchmarks/scaling.py`` (~15 min, loaded),
 ``--large`` (adds n_f = 1e6), ``--quick`` (tiny sizes, the smoke test). Writes
 ``benchmarks/out/scaling.json`` (``--out`` to change).
 """
