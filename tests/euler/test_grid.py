@@ -66,3 +66,23 @@ def test_six_series_against_an_independent_recomputation():
     xs = np.linspace(0, 1, 2001)
     assert xs[np.argmax(airfoil_thickness("naca65a004")(xs))] == pytest.approx(0.42, abs=0.03)
     assert airfoil_thickness("naca65a004")(xs).max() == pytest.approx(0.02, abs=5e-5)
+
+
+def test_trailing_edge_closures():
+    """NACA 4-digit closures: "closed" is the default grid bit for bit; "open" keeps the
+    original -0.1015 (yt(1) = 0.00126 for 12 %); "linear" closes it by subtracting x yt(1)."""
+    x = np.linspace(0.0, 1.0, 11)
+    closed, opened, linear = (airfoil_thickness("naca0012", c)
+                              for c in ("closed", "open", "linear"))
+    assert closed(1.0) == pytest.approx(0.0, abs=1e-15)
+    assert opened(1.0) == pytest.approx(0.00126, abs=1e-12)
+    np.testing.assert_allclose(linear(x), opened(x) - 0.00126 * x, atol=1e-15)
+    g = make_ogrid("naca0012", "tiny")
+    assert g.digest() == make_ogrid("naca0012", "tiny", te_closure="closed").digest()
+    go = make_ogrid("naca0012", "tiny", te_closure="open")
+    assert go.name.endswith("-teopen") and go.quality().min_area > 0
+    assert go.y[0, 0] == 0.0 and abs(go.y[1, 0]) > abs(g.y[1, 0])
+    with pytest.raises(ValueError, match="te_closure"):
+        make_ogrid("naca0012", "tiny", te_closure="blunt")
+    with pytest.raises(ValueError, match="NACA 4-digit"):
+        airfoil_thickness("naca64a010", "open")

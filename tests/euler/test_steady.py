@@ -58,6 +58,52 @@ def test_line_search_replaces_rejections():
     assert default.timings["backtracks"] == 0
 
 
+def test_best_residual_cfl_law_does_not_stall_on_strong_shocks():
+    """64A010 at M 0.9 (the Isogai section's strongest shocks), coarse, from free stream:
+    the previous law (per-step residual ratio, |dP|/P <= 0.3) needs 34 steps, the default
+    ("best" CFL, log cap 0.5) 23 (measured); same converged state."""
+    fv = EulerFV(make_ogrid("naca64a010", "coarse"))
+    old = solve_steady(fv, 0.9, 0.0, cfl_law="ser", cap="relative", max_change=0.3)
+    new = solve_steady(fv, 0.9, 0.0)
+    assert old.success and new.success
+    assert new.n_steps <= 25 < old.n_steps
+    assert new.cd == pytest.approx(old.cd, abs=1e-10)
+    np.testing.assert_allclose(new.w, old.w, atol=1e-8)
+    # the CFL never falls without a rejection (the per-step law cuts it after an increase)
+    assert new.n_rejected == 0 and np.all(np.diff(new.cfl_history) >= 0)
+    assert np.any(np.diff(old.cfl_history) < 0)
+
+
+def test_positivity_cap_measures():
+    from casflutter.aero.euler.fv import prim_to_cons
+    from casflutter.aero.euler.steady import _max_change
+
+    fv = EulerFV(make_ogrid("naca0012", "tiny"))
+    P = np.tile([1.0, 0.5, 0.1, 1 / 1.4], (fv.n_cells, 1))
+    w = prim_to_cons(P)
+    for factor, log_cap, rel_cap in ((0.5, 0.5, 0.5), (2.0, 0.5, 1.0), (1.25, 0.2, 0.25)):
+        Q = P.copy()
+        Q[7, 3] *= factor                   # one cell's pressure scaled
+        dw = prim_to_cons(Q) - w
+        assert _max_change(fv, w, dw, "log") == pytest.approx(log_cap, rel=1e-12)
+        assert _max_change(fv, w, dw, "relative") == pytest.approx(rel_cap, rel=1e-12)
+    dw = np.zeros_like(w)
+    dw[3, 0] = -2.0                         # negative density
+    assert _max_change(fv, w, dw) == np.inf
+
+
+def test_bad_law_and_failure_message():
+    from casflutter.errors import CaseError, ConvergenceError
+
+    fv = EulerFV(make_ogrid("naca0012", "tiny"))
+    with pytest.raises(CaseError, match="cfl_law"):
+        solve_steady(fv, 0.8, 1.25, cfl_law="fast")
+    with pytest.raises(CaseError, match="cap"):
+        solve_steady(fv, 0.8, 1.25, cap="none")
+    with pytest.raises(ConvergenceError, match=r"after 2 steps .*\|R\|/\|R0\| of the last"):
+        solve_steady(fv, 0.8, 1.25, maxiter=2, on_failure="raise")
+
+
 @pytest.mark.slow
 def test_naca0012_subsonic_drag_vanishes():
     cds = []
@@ -80,3 +126,21 @@ def test_naca0012_transonic_agard():
     res = dict(zip(names, rs))
     assert res["fine"].cl == pytest.approx(0.35, abs=0.03)
     assert res["fine"].cd == pytest.approx(0.0225, abs=0.003)
+
+
+def test_ptc_benchmark_smoke(tmp_path):
+    """benchmarks/ptc.py on the tiny grid: both laws run from the same start and agree."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "ptc.py"
+    spec = importlib.util.spec_from_file_location("bench_ptc", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "ptc.json"
+    module.main(["--rows", "naca0012:tiny", "--out", str(out)])
+    (row,) = json.loads(out.read_text())["rows"]
+    assert set(row["runs"]) == {"baseline", "default"}
+    assert all(r["converged"] for r in row["runs"].values())
+    assert row["dcl"] < 1e-8 and row["dcd"] < 1e-8

@@ -1,13 +1,23 @@
-"""Steady Euler solve: pseudo-transient continuation (PTC) with the SER CFL law.
+"""Steady Euler solve: pseudo-transient continuation (PTC) with an SER CFL law.
 
 Each step solves ``(diag(lam_c / CFL) + dR/dw) dw = -R`` with a direct sparse LU, where
 ``lam_c`` is the summed face spectral radius of cell c (local time step ``V/dt = lam/CFL``).
 The first-order Jacobian is used while the residual is large (robust, cheaper to factor),
 the exact second-order one afterwards (Newton: quadratic convergence as CFL -> inf).
-Each update is scaled so that no cell changes density or pressure by more than
-``max_change`` (positivity cap). A step that increases the residual by more than
-``growth_reject`` is, in the Newton phase, first halved up to ``max_backtracks`` times
-(line search on |R|), and rejected with the CFL cut if that does not bring |R| down.
+Each update is scaled so that no cell's density or pressure falls below ``1 - max_change``
+times, or rises above ``1 / (1 - max_change)`` times, its value (positivity cap). The CFL
+follows the best residual so far (``cfl_law="best"``), so a residual that rises while a
+shock moves does not cut it; a step that raises the residual by more than
+``growth_reject`` is rejected and the CFL cut tenfold (in the Newton phase first halved
+up to ``max_backtracks`` times).
+
+Why (measured, ``benchmarks/ptc.py``): with the previous law (per-step residual ratio,
+cap on |dP|/P <= 0.3) the strong shocks of a 64A010 at M 0.9 and of the NACA 0012 at
+M 0.8 on the xfine grid make |R| alternate up and down, the CFL is multiplied by r and
+1/r in turn and stays near 1e2, and the cap binds in the shock cells (a shock moving by a
+cell changes p there by its jump, 100-200 %). A monotone line search on |R| is worse: the
+shock must pass states of higher |R|, and the search stalls (64A010 M 0.9 medium: no
+convergence in 300 steps against 33 without it).
 
 With ``vortex=True`` the far-field vortex circulation Gamma is a second unknown with the
 equation ``Gamma = L(w) / M`` (Kutta-Joukowski, L the lift force): each step solves the
@@ -22,8 +32,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from casflutter.aero.euler._backends import sparse_lu
-from casflutter.aero.euler.fv import EulerFV, cons_to_prim
-from casflutter.errors import ConvergenceError, handle_failure
+from casflutter.aero.euler.fv import EulerFV
+from casflutter.errors import CaseError, ConvergenceError, handle_failure
 
 __all__ = ["SteadyResult", "prolong_nested", "solve_steady", "solve_steady_sequenced"]
 
@@ -63,6 +73,7 @@ class SteadyResult:
     cfl_history: tuple = ()
     step_scale_history: tuple = ()
     circulation: float = 0.0
+    cap_history: tuple = ()
 
     @property
     def relative_residual(self) -> float:
@@ -82,14 +93,29 @@ class SteadyResult:
         return d
 
 
-def _max_change(fv, w, dw):
-    P0 = cons_to_prim(w, fv.gamma)
-    P1 = cons_to_prim(w + dw, fv.gamma)
+def _density_pressure(w, gamma):
+    """(n, 2) density and pressure of conserved states (rho, momentum..., E), any dimension."""
+    rho = w[:, 0]
+    vel = w[:, 1:-1] / rho[:, None]
+    p = (gamma - 1) * (w[:, -1] - 0.5 * rho * (vel * vel).sum(1))
+    return np.stack([rho, p], 1)
+
+
+def _max_change(fv, w, dw, mode="log"):
+    """Largest change of density or pressure over the cells caused by the update ``dw``.
+
+    "relative": |P1 - P0| / P0. "log": 1 - min(P1/P0, P0/P1), i.e. the relative decrease,
+    and for an increase the decrease of the reverse step (a cap c allows P1/P0 in
+    [1 - c, 1 / (1 - c)]). inf if the update makes a density or pressure non-positive.
+    """
+    P0 = _density_pressure(w, fv.gamma)
+    P1 = _density_pressure(w + dw, fv.gamma)
     with np.errstate(invalid="ignore", divide="ignore"):
-        r = np.abs(P1[:, 0] - P0[:, 0]) / P0[:, 0]
-        p = np.abs(P1[:, 3] - P0[:, 3]) / P0[:, 3]
-    bad = ~np.isfinite(r) | ~np.isfinite(p) | (P1[:, 0] <= 0) | (P1[:, 3] <= 0)
-    return np.inf if bad.any() else float(max(r.max(), p.max()))
+        m = (np.abs(P1 - P0) / P0 if mode == "relative"
+             else 1.0 - np.minimum(P1 / P0, P0 / P1))
+    if not np.isfinite(m).all() or (P1 <= 0).any():
+        return np.inf
+    return float(m.max())
 
 
 class _NewtonKrylov:
@@ -144,19 +170,23 @@ class _NewtonKrylov:
         return x
 
 
-def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0=None,
+def solve_steady(fv, mach: float, alpha_deg: float = 0.0, X=None, *, w0=None,
                  rtol: float = 1e-10, maxiter: int = 100, cfl0: float = 50.0,
                  cfl_max: float = 1e12, ser_exponent: float = 1.0, cfl_growth: float = 1.5,
                  exact_switch: float = 0.5,
-                 max_change: float = 0.3, growth_reject: float = 10.0, pivot=(0.25, 0.0),
+                 max_change: float = 0.5, growth_reject: float = 10.0, pivot=(0.25, 0.0),
                  backend: str = "auto", callback=None, on_failure: str = "return",
                  r0: float | None = None, vortex: bool = False,
-                 max_backtracks: int = 0) -> SteadyResult:
+                 max_backtracks: int = 0, cfl_law: str = "best",
+                 cap: str = "log") -> SteadyResult:
     """Converge the steady residual of ``fv`` to ``|R| / |R0| <= rtol``.
 
     Parameters
     ----------
-    fv : EulerFV
+    fv : EulerFV, or any finite-volume object with its ``residual``, ``jacobian``,
+        ``spectral_radius``, ``uniform_state``, ``forces``, ``gamma`` (and ``lift_force``,
+        ``circulation_derivative`` for the vortex); states (n_cells, n_eq) conserved
+        (rho, momentum..., E)
     mach, alpha_deg : float
         Free stream (alpha: flow angle to the grid x axis).
     X : (ni, nj, 2), optional
@@ -164,7 +194,17 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
     w0 : (n_cells, 4), optional
         Initial state; free stream by default (R0 is then the free-stream residual).
     cfl_growth : float
-        Minimum CFL growth factor after a full step that lowered the residual.
+        Minimum CFL growth factor after a full (uncapped) step ("best"; "ser": after a full
+        step that lowered the residual).
+    cfl_law : "best" | "ser"
+        "best": CFL *= max(cfl_growth, (best |R| before / best |R| after)^ser_exponent)
+        after a full step, unchanged after a capped one, / 10 after a rejection. "ser": the
+        previous law, CFL *= (|R| before / |R| after)^ser_exponent every step (at least
+        ``cfl_growth`` after a full step that lowered |R|, at most 1 after a capped one).
+    max_change, cap : float, "log" | "relative"
+        Positivity cap on the density and pressure of every cell: "log" keeps the ratio
+        new/old in [1 - max_change, 1 / (1 - max_change)]; "relative" (the previous cap,
+        with max_change 0.3) keeps |new - old| / old <= max_change.
     exact_switch : float
         Use the exact Jacobian once ``|R|/|R0| < exact_switch`` (first order before).
     growth_reject : float
@@ -184,6 +224,10 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
         Point-vortex far-field correction, its circulation solved with the flow (the
         residual norm then includes the circulation equation).
     """
+    if cfl_law not in ("best", "ser"):
+        raise CaseError(f"solve_steady: cfl_law must be 'best' or 'ser', not {cfl_law!r}")
+    if cap not in ("log", "relative"):
+        raise CaseError(f"solve_steady: cap must be 'log' or 'relative', not {cap!r}")
     t_start = time.perf_counter()
     w = fv.uniform_state(mach, alpha_deg) if w0 is None else np.array(w0, dtype=float)
     gam = fv.lift_force(w, mach, alpha_deg, X, gradient=False) / mach if vortex else 0.0
@@ -198,8 +242,8 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
     R, g, rn_init = residuals(w, gam)
     r0 = rn_init if r0 is None else float(r0)
     hist = [r0] if rn_init == r0 else [r0, rn_init]
-    cfls, scales = [], []
-    rnorm = rn_init
+    cfls, scales, caps = [], [], []
+    rnorm = r_best = rn_init
     cfl = cfl0
     n_exact = n_rej = n_back = 0
     tim = {"jacobian": 0.0, "factor": 0.0, "solve": 0.0, "residual": 0.0, "fallbacks": 0,
@@ -244,11 +288,12 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
         tim["factor"] += t2 - t1
         tim["solve"] += t3 - t2
         # positivity cap: scale the whole update
-        chg = _max_change(fv, w, dw)
+        chg = _max_change(fv, w, dw, cap)
         scale = 1.0
         while chg > max_change and scale > 1e-4:
             scale *= min(0.5, max_change / chg) if np.isfinite(chg) else 0.25
-            chg = _max_change(fv, w, scale * dw)
+            chg = _max_change(fv, w, scale * dw, cap)
+        cap_scale = scale
         t4 = time.perf_counter()
         w_new = w + scale * dw
         gam_new = gam + scale * dgam
@@ -278,14 +323,27 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
         step += 1
         n_exact += int(exact)
         w, R, g, gam = w_new, R_new, g_new, gam_new
-        # SER: CFL follows the residual ratio, growing at least by ``cfl_growth`` after a
-        # full step that lowered the residual (plain SER stalls at CFL ~ 1e2 while a shock
-        # settles); a capped step or a residual increase does not grow it
-        ratio = (rnorm / rn) ** ser_exponent if rn > 0 else 1e3
-        ratio = min(ratio, 1e3)
-        if scale == 1.0 and ratio >= 1.0:
-            ratio = max(ratio, cfl_growth)
-        cfl = min(cfl * (ratio if scale == 1.0 else min(ratio, 1.0)), cfl_max)
+        if cfl_law == "ser":
+            # the previous law: CFL follows the residual ratio of the step, growing at least
+            # by ``cfl_growth`` after a full step that lowered the residual; a capped step
+            # or a residual increase does not grow it, an increase cuts it
+            ratio = (rnorm / rn) ** ser_exponent if rn > 0 else 1e3
+            ratio = min(ratio, 1e3)
+            if scale == 1.0 and ratio >= 1.0:
+                ratio = max(ratio, cfl_growth)
+            cfl = min(cfl * (ratio if scale == 1.0 else min(ratio, 1.0)), cfl_max)
+        else:
+            # "best": SER on the best residual so far. While a shock settles |R| alternates
+            # up and down (a 2-cycle), and the per-step ratio law then multiplies the CFL
+            # by r and 1/r in turn and stalls it near 1e2 (measured); here every full step
+            # grows it by at least ``cfl_growth``, an accepted increase included, a capped
+            # step keeps it, and only a rejection cuts it
+            new_best = min(r_best, rn)
+            ratio = min((r_best / new_best) ** ser_exponent if new_best > 0 else 1e3, 1e3)
+            ratio = max(ratio, cfl_growth) if scale == 1.0 else 1.0
+            r_best = new_best
+            cfl = min(cfl * ratio, cfl_max)
+        caps.append(cap_scale)
         rnorm = rn
         hist.append(rn)
         cfls.append(cfl)
@@ -298,13 +356,19 @@ def solve_steady(fv: EulerFV, mach: float, alpha_deg: float = 0.0, X=None, *, w0
     if backend == "krylov":
         tim.update(krylov_iterations=newton_krylov.iterations,
                    preconditioner_builds=newton_krylov.builds)
+    if status != 0:
+        # the error raised by on_failure="raise" carries the residual history
+        tail = ", ".join(f"{h / r0:.1e}" for h in hist[-8:])
+        message += (f" after {step} steps ({n_rej} rejected); |R|/|R0| of the last "
+                    f"steps: {tail}")
     f = fv.forces(w, mach, alpha_deg, X, pivot=pivot)
     res = SteadyResult(success=status == 0, status=status, message=message, w=w,
                        residual_history=tuple(hist), cl=f.cl, cd=f.cd, cm=f.cm,
                        n_steps=step, n_exact=n_exact, n_rejected=n_rej,
                        wall_time=time.perf_counter() - t_start, mach=mach, alpha_deg=alpha_deg,
                        backend=used_backend, timings=tim, cfl_history=tuple(cfls),
-                       step_scale_history=tuple(scales), circulation=float(gam))
+                       step_scale_history=tuple(scales), circulation=float(gam),
+                       cap_history=tuple(caps))
     return handle_failure(res, on_failure)
 
 
