@@ -52,8 +52,9 @@ class Spring:
     stiffness: float
 
 
-def _hermite(xi, length):
-    """Cubic Hermite values and y-derivatives (1st, 2nd) at local xi; each (len(xi), 4)."""
+def hermite(xi, length):
+    """Cubic Hermite values and derivatives (1st, 2nd) along the element at local xi in
+    [0, 1] of an element of ``length``; each (len(xi), 4) for (w0, w0', w1, w1')."""
     xi = np.asarray(xi, dtype=float)
     n = np.stack([1 - 3 * xi**2 + 2 * xi**3, length * (xi - 2 * xi**2 + xi**3),
                   3 * xi**2 - 2 * xi**3, length * (-xi**2 + xi**3)], axis=-1)
@@ -66,7 +67,7 @@ def _hermite(xi, length):
 
 def _element_shapes(xi, length):
     """Shape rows (len(xi), 6) over element DOFs [w1, w1', t1, w2, w2', t2]."""
-    n, d1, d2 = _hermite(xi, length)
+    n, d1, d2 = hermite(xi, length)
     k = len(np.atleast_1d(xi))
     zeros = np.zeros((k, 6))
     w, dw, ddw, t, dt = (zeros.copy() for _ in range(5))

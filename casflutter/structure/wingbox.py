@@ -61,6 +61,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from casflutter.structure.base import AffineTerm, ParametricStructure
+from casflutter.structure.beam import hermite
 
 __all__ = ["BoxSection", "box_section", "DistributedMass", "LumpedMass", "WingboxBeam"]
 
@@ -151,22 +152,10 @@ class LumpedMass:
     yaw_inertia: float = 0.0
 
 
-def _hermite(xi, length):
-    """Cubic Hermite values and s-derivatives (1st, 2nd) at local xi; each (len(xi), 4)."""
-    xi = np.asarray(xi, dtype=float)
-    n = np.stack([1 - 3 * xi**2 + 2 * xi**3, length * (xi - 2 * xi**2 + xi**3),
-                  3 * xi**2 - 2 * xi**3, length * (-xi**2 + xi**3)], axis=-1)
-    d1 = np.stack([-6 * xi + 6 * xi**2, length * (1 - 4 * xi + 3 * xi**2),
-                   6 * xi - 6 * xi**2, length * (-2 * xi + 3 * xi**2)], axis=-1) / length
-    d2 = np.stack([-6 + 12 * xi, length * (-4 + 6 * xi), 6 - 12 * xi,
-                   length * (-2 + 6 * xi)], axis=-1) / length**2
-    return n, d1, d2
-
-
 def _shapes(xi, length) -> dict:
     """Shape rows (len(xi), 10) over element DOFs [w, w', v, v', theta] x 2 nodes."""
     xi = np.atleast_1d(np.asarray(xi, float))
-    n, d1, d2 = _hermite(xi, length)
+    n, d1, d2 = hermite(xi, length)
     out = {k: np.zeros((xi.size, 2 * _NODE)) for k in
            ("w", "dw", "ddw", "v", "dv", "ddv", "t", "dt")}
     bend_w, bend_v = [0, 1, 5, 6], [2, 3, 7, 8]
