@@ -102,3 +102,29 @@ def test_operators_against_finite_differences(wing):
     fd = (_rhs(wing, w0 + h * dw.reshape(w0.shape), z, z, q0)
           - _rhs(wing, w0 - h * dw.reshape(w0.shape), z, z, q0)) / (2 * h)
     assert np.abs(ops.A_ff @ dw - fd).max() <= 1e-6 * np.abs(fd).max()
+
+
+def test_uniform_pressure_does_no_virtual_work(wing):
+    """At rest at free-stream pressure the generalised forces and their geometric
+    derivatives vanish: the loads are gauge, so the second-order volume change of the
+    linear "rotations" adds no spurious stiffness (with absolute pressure D0 on the pitch
+    DOFs was 2 p_inf V)."""
+    fv = wing.fv
+    P = np.tile([1.0, 0.0, 0.0, 0.0, 1.0 / 1.4], (fv.n_cells, 1))
+    w = prim_to_cons(P)
+    Xq = wing.motion.directions()
+    g = fv.generalised_forces(w, M, wing.alpha_deg, fv.X0, None, wing._phi_faces)
+    _, DX, _ = fv.generalised_force_derivatives(w, M, wing.alpha_deg, fv.X0,
+                                                wing._phi_faces, Xq, Xq)
+    assert np.abs(g).max() < 1e-14 and np.abs(DX).max() < 1e-13
+
+
+def test_pitch_moment_is_the_moment_about_the_elastic_axis(wing):
+    """Sum of the pitch generalised forces = the wall moment about the elastic axis."""
+    w = _state(wing, 4)
+    fv = wing.fv
+    g = fv.generalised_forces(w, M, wing.alpha_deg, fv.X0, None, wing._phi_faces)
+    # the tip twist moves the axis off z = 0 only at second order; root axis point
+    f = fv.forces(w, M, wing.alpha_deg, pivot=wing.motion.axis_points[0])
+    assert g[0::2].sum() == pytest.approx(f.force[2], rel=1e-12)
+    assert g[1::2].sum() == pytest.approx(f.moment[1], rel=1e-3)

@@ -321,12 +321,24 @@ class EulerFV3D(FiniteVolume):
                 out[m, col] = np.ravel_multi_index(tuple(node), self.node_shape, order="F")
         return out
 
+    def _body_vectors(self, X=None) -> np.ndarray:
+        """Kernel face vectors of the body faces (n_body, 3): into the fluid."""
+        body = self._body_set()
+        return body.sign[:, None] * self.face_vectors(X)[body.face]
+
     def body_loads(self, w, mach, alpha_deg, X=None, Xd=None, *, jac=False):
-        """Force of the fluid on each body face (n_body, 3) and, with ``jac``, the wall
-        kernel Jacobian rows of the body faces (n_body, n_in, 5)."""
+        """Force of the fluid on each body face (n_body, 3), from the gauge pressure
+        p - p_inf, and with ``jac`` the wall kernel Jacobian rows of the body faces
+        (n_body, n_in, 5).
+
+        Gauge, not absolute: the two give the same total force and moment on the closed
+        wall, but the generalised forces of the linear grid motion (whose "rotations"
+        x + q D change the volume at second order) would see p_inf dV/dq, a spurious
+        torsional stiffness 2 p_inf V (measured: it moved the quasi-steady aerodynamic
+        centre of the tiny Goland grid from 0.27 c to 0.32 c)."""
         w = np.asarray(w, dtype=float).reshape(self.n_cells, self.nv)
         F, J = self.face_fluxes(w, mach, alpha_deg, X, Xd, jac=jac, kinds=("wall",))["wall"]
-        fb = -F[self.body_mask, 1:4]
+        fb = -F[self.body_mask, 1:4] + (1.0 / self.gamma) * self._body_vectors(X)
         return (fb, J[self.body_mask]) if jac else fb
 
     def forces(self, w, mach, alpha_deg, X=None, Xd=None, pivot=(0.25, 0.0, 0.0)) -> WallForces:
@@ -393,8 +405,10 @@ class EulerFV3D(FiniteVolume):
             dS, dvS_x, dvS_v = self.geometry_derivative(X, None, dX, dXd)
             gx = self._geometry_inputs(body, dS, dvS_x)
             gv = self._geometry_inputs(body, np.zeros_like(dS), dvS_v)
+            # the gauge term p_inf S of body_loads moves with the faces
+            dgauge = (1.0 / self.gamma) * body.sign[:, None] * dS[body.face]
             DX.append(np.einsum("kfo,fo->k", phi_faces, np.einsum("fi,fio->fo", gx,
-                                                                  Jm[:, o:, :])))
+                                                                  Jm[:, o:, :]) + dgauge))
             DXd.append(np.einsum("kfo,fo->k", phi_faces, np.einsum("fi,fio->fo", gv,
                                                                    Jm[:, o:, :])))
         return C, np.array(DX).T, np.array(DXd).T

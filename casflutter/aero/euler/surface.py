@@ -2,8 +2,9 @@
 
 The wall pressure is read from the wall kernel's momentum flux, the same flux the forces
 and the generalised forces are summed from: on a slip wall the face momentum flux is
-``p S``, so the fluid's force on a body face is ``f_b = -p S`` (``S`` the face area
-vector, pointing into the fluid on the wing's j = 0 wall) and ``p = -(f_b . S) / |S|^2``.
+``p S``, and the fluid's (gauge) force on a body face is ``f_b = -(p - p_inf) S`` (``S``
+the face area vector, pointing into the fluid on the wing's j = 0 wall), so
+``p = p_inf - (f_b . S) / |S|^2``.
 Nondimensional as the solver: ``p_inf = 1/gamma``, ``q_inf = M^2 / 2``.
 """
 
@@ -23,7 +24,7 @@ def body_pressure(fv: EulerFV3D, w, mach: float, alpha_deg: float, X=None) -> np
     """Wall pressure (n_body,) on the body faces of ``fv`` (order of ``fv.body_faces``)."""
     fb = fv.body_loads(w, mach, alpha_deg, X)
     S = fv.face_vectors(X)[fv.body_faces]
-    return -np.einsum("fk,fk->f", fb, S) / np.einsum("fk,fk->f", S, S)
+    return 1.0 / fv.gamma - np.einsum("fk,fk->f", fb, S) / np.einsum("fk,fk->f", S, S)
 
 
 def pressure_coefficient(fv: EulerFV3D, w, mach: float, alpha_deg: float, X=None) -> np.ndarray:
