@@ -52,7 +52,7 @@ def case_at(case, *, level, mach=None):
 
 def flutter_altitude(model):
     """(track, onset FlutterPoints) over the case's altitude sweep."""
-    tracked = track_case(model)
+    tracked = track_case(model, method="series")   # O(1) factorisations per shift
     points = [p for p in flutter_case(model, tracked, route="2", kinds=("onset",))
               if p.success]
     return tracked, points
@@ -80,11 +80,25 @@ def main(argv=None):
     steady = model.aero.steady(model.flight)
     record["grid"] = {"cells": int(model.aero.fv.n_cells), "steady": steady.info}
     tracked, onsets = flutter_altitude(model)
-    if not onsets:
-        raise SystemExit(f"no flutter onset in the sweep at Mach {model.flight.mach}")
-    fp = max(onsets, key=lambda p: p.value)      # the highest onset: flutter below it
     record["track"] = tracked.to_dict()
     record["flutter"] = [p.to_dict() for p in onsets]
+    if not onsets:
+        # a result too: write the track and say so, the later parts need a flutter point
+        import matplotlib.pyplot as plt
+
+        from casflutter import plotting
+
+        fig = plotting.damping_frequency(tracked)
+        fig.savefig(out / f"{tag}_track.png", dpi=120)
+        plt.close(fig)
+        (out / f"{tag}.json").write_text(json.dumps(record, indent=1, default=float))
+        text = (f"# Goland wing with tip store, 3D Euler ({args.level} grid)\n\nNo flutter "
+                f"onset in the sweep at Mach {model.flight.mach}: {tracked.summary()}\n\n"
+                f"![track]({tag}_track.png)\n")
+        (out / f"{tag}.md").write_text(text)
+        print(text)
+        return
+    fp = max(onsets, key=lambda p: p.value)      # the highest onset: flutter below it
     mode = int(fp.mode)                          # 1-based
     timing = {"mean": time.perf_counter() - t_start}
 
