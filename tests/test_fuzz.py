@@ -284,7 +284,18 @@ def test_fuzz_command_lines_long(argv):
 
 # -- mode variation, run for real -----------------------------------------------------------
 
-STRIP_CASES = [p for p in CASE_FILES if "aero:\n  model: strip" in TEXTS[p.name]]
+def _runnable(text: str) -> bool:
+    """Whether a case's optional dependency is installed (a NASTRAN model needs
+    pyNastran, which CI installs only in its numpy-1.26 environment)."""
+    if "model: nastran" in text:
+        import importlib.util
+
+        return importlib.util.find_spec("pyNastran") is not None
+    return True
+
+
+STRIP_CASES = [p for p in CASE_FILES
+               if "aero:\n  model: strip" in TEXTS[p.name] and _runnable(TEXTS[p.name])]
 RANGE_ENDS = st.sampled_from(["-1e7", "-100", "-1.8", "-1", "-0.1", "0", "1e-300", "1e-6",
                               "0.01", "0.075", "0.5", "1", "3.6", "10", "100", "1e5", "1e7",
                               "1e10", "1e12", "1e13"])
