@@ -99,8 +99,9 @@ class EulerAero:
                maxiter: int = 300) -> SteadyState:
         """Steady flow at ``flight.mach`` with the section displaced by ``x_if0`` (h, alpha).
 
-        ``maxiter`` PTC steps per grid level (Isogai at M 0.9 on the fine grid needs 177: the
-        CFL stays near 1e2 while the strong shocks settle)."""
+        ``maxiter`` PTC steps per grid level (Isogai at M 0.9 on the fine grid: 26 with the
+        best-residual CFL law, 130 with the per-step SER law, whose CFL stalled near 1e2
+        while the strong shocks settled; benchmarks/README.md)."""
         mach = float(getattr(flight, "mach", flight))
         q = self._q(x_if0)
         x_if0 = np.array([q[0] * 2.0 * self.semichord, q[1]])
