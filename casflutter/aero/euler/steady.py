@@ -119,19 +119,21 @@ def _max_change(fv, w, dw, mode="log"):
 
 
 class _NewtonKrylov:
-    """Exact-Jacobian Newton steps by FGMRES, preconditioned by the LU of the first-order
-    Jacobian (with the same pseudo-time diagonal), kept across steps.
+    """Newton steps by FGMRES. ``kind`` "lu1": preconditioned by the LU of the first-order
+    Jacobian (with the same pseudo-time diagonal), kept across steps; "ilu0": by the block
+    ILU(0) of each step's own matrix, built afresh every step (cheap: no factorisation).
 
-    Reuse rule: the preconditioner of an earlier step is kept while a solve takes at most
-    twice (+10) the iterations measured right after it was built; a solve that fails with a
-    reused preconditioner is redone with a fresh one. Newton solves go to a relative
+    Reuse rule ("lu1"): the preconditioner of an earlier step is kept while a solve takes at
+    most twice (+10) the iterations measured right after it was built; a solve that fails
+    with a reused preconditioner is redone with a fresh one. Newton solves go to a relative
     residual of 1e-8 (inexact Newton: the step error is then 1e-8 of the residual, far below
     the 1e-10 the steady solve converges |R| / |R0| to).
     """
 
     rtol = 1e-8
 
-    def __init__(self):
+    def __init__(self, kind: str = "lu1"):
+        self.kind = kind
         self.prec, self.base_its, self.last_its = None, None, 0
         self.iterations = self.builds = 0
         self._build = None
@@ -139,9 +141,13 @@ class _NewtonKrylov:
     def operator(self, A, first_order):
         from casflutter.krylov import build_preconditioner
 
-        self._build = lambda: build_preconditioner("lu1", first_order())
-        if self.prec is None or self.last_its > 2 * self.base_its + 10:
+        if self.kind == "ilu0":
+            self._build = lambda: build_preconditioner("ilu0", A)
             self._fresh()
+        else:
+            self._build = lambda: build_preconditioner("lu1", first_order())
+            if self.prec is None or self.last_its > 2 * self.base_its + 10:
+                self._fresh()
         return sparse_lu(A, "krylov", preconditioner=self.prec, rtol=self.rtol)
 
     def _fresh(self):
@@ -237,7 +243,6 @@ def solve_steady(fv, mach: float, alpha_deg: float = 0.0, X=None, *, w0=None,
     if preconditioner not in ("lu1", "ilu0"):
         raise ValueError(f"preconditioner must be 'lu1' or 'ilu0', got {preconditioner!r}")
     ilu_steps = backend == "krylov" and preconditioner == "ilu0"
-    ilu_iterations = 0
     t_start = time.perf_counter()
     w = fv.uniform_state(mach, alpha_deg) if w0 is None else np.array(w0, dtype=float)
     gam = fv.lift_force(w, mach, alpha_deg, X, gradient=False) / mach if vortex else 0.0
@@ -260,7 +265,7 @@ def solve_steady(fv, mach: float, alpha_deg: float = 0.0, X=None, *, w0=None,
            "backtracks": 0}
     status, message = 1, "maximum number of steps reached"
     used_backend = ""
-    newton_krylov = _NewtonKrylov()
+    newton_krylov = _NewtonKrylov(preconditioner)
     if rnorm <= rtol * r0:
         status, message = 0, "initial state is steady"
     step = 0
@@ -274,9 +279,7 @@ def solve_steady(fv, mach: float, alpha_deg: float = 0.0, X=None, *, w0=None,
             r_gam = fv.circulation_derivative(w, mach, alpha_deg, gam, X, order=order)
             dlift = fv.lift_force(w, mach, alpha_deg, X)[1]
         t1 = time.perf_counter()
-        if ilu_steps:
-            lu = sparse_lu(A, "krylov", rtol=_NewtonKrylov.rtol)
-        elif backend == "krylov" and exact:
+        if backend == "krylov" and (exact or ilu_steps):
             lu = newton_krylov.operator(A, lambda: fv.jacobian(
                 w, mach, alpha_deg, X, order=1, diag=lam / cfl, circulation=gam))
         else:
@@ -291,10 +294,6 @@ def solve_steady(fv, mach: float, alpha_deg: float = 0.0, X=None, *, w0=None,
             c = dlift / mach
             dgam = (c @ y[:, 0] - g) / (1.0 + c @ y[:, 1])
             dw = (y[:, 0] - dgam * y[:, 1]).reshape(w.shape)
-        elif ilu_steps:
-            dgam = 0.0
-            dw = lu.solve(-R.ravel()).reshape(w.shape)
-            ilu_iterations += lu.iterations
         else:
             dgam = 0.0
             dw = newton_krylov.solve(lu, -R.ravel()).reshape(w.shape)
@@ -369,9 +368,7 @@ def solve_steady(fv, mach: float, alpha_deg: float = 0.0, X=None, *, w0=None,
         if rn <= rtol * r0:
             status, message = 0, "converged"
     tim["backtracks"] = n_back
-    if ilu_steps:
-        tim.update(krylov_iterations=ilu_iterations, preconditioner_builds=step + n_rej)
-    elif backend == "krylov":
+    if backend == "krylov":
         tim.update(krylov_iterations=newton_krylov.iterations,
                    preconditioner_builds=newton_krylov.builds)
     if status != 0:
@@ -402,21 +399,27 @@ def prolong_nested(w_coarse, coarse: EulerFV, fine: EulerFV) -> np.ndarray:
     return np.repeat(np.repeat(wc, 2, axis=0), 2, axis=1).reshape(fine.n_cells, 4)
 
 
-def solve_steady_sequenced(levels: list[EulerFV], mach: float, alpha_deg: float = 0.0,
-                           X_list=None, **kwargs) -> list[SteadyResult]:
+def solve_steady_sequenced(levels: list, mach: float, alpha_deg: float = 0.0,
+                           X_list=None, *, prolong=prolong_nested,
+                           stop_on_failure: bool = False, **kwargs) -> list[SteadyResult]:
     """Grid sequencing: solve on ``levels[0]``, inject into the next level, repeat.
 
     Transonic flows converge in far fewer steps on fine grids when the shock starts near its
     place (measured: fine NACA 0012 M 0.8 stalls at |R|/|R0| ~ 5e-2 from free stream).
-    ``X_list`` optional node coordinates per level (deformed grids). Returns the result per
-    level; the relative residual of each is measured against its own free-stream residual.
+    ``X_list`` optional node coordinates per level (deformed grids); ``prolong(w, coarse,
+    fine)`` the injection (default the 2D O-grid's; 3D wing grids pass theirs);
+    ``stop_on_failure``: return after the first level that does not converge. Returns the
+    result per level; the relative residual of each is measured against its own free-stream
+    residual.
     """
     X_list = [None] * len(levels) if X_list is None else list(X_list)
     out = []
     w0 = None
     for k, fv in enumerate(levels):
         if k > 0:
-            w0 = prolong_nested(out[-1].w, levels[k - 1], fv)
+            if stop_on_failure and not out[-1].success:
+                break
+            w0 = prolong(out[-1].w, levels[k - 1], fv)
         X = X_list[k]
         r0 = float(np.linalg.norm(fv.residual(fv.uniform_state(mach, alpha_deg), mach,
                                               alpha_deg, X)))
