@@ -75,12 +75,13 @@ def _wing_planform_args(spec, structural) -> dict:
 def wing_grid_of(spec, structural):
     """The 3D Euler wing grid of an ``euler3d`` case section (built and checked for folded
     cells; no flow solve)."""
-    from casflutter.aero.euler.wing_grid import WingPlanform, make_wing_grid
+    from casflutter.aero.euler.wing import planform_in_root_chords
+    from casflutter.aero.euler.wing_grid import make_wing_grid
 
     args = _wing_planform_args(spec, structural)
     section = args.pop("section")
-    plan = WingPlanform(semi_span=structural.semispan / structural.chord,
-                        twist_axis=structural.x_elastic_axis / structural.chord, **args)
+    plan = planform_in_root_chords(structural.semispan, structural.chord,
+                                   structural.x_elastic_axis / structural.chord, **args)
     return make_wing_grid(plan, section, spec.level, farfield_chords=spec.farfield_chords)
 
 

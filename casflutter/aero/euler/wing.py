@@ -27,11 +27,18 @@ from casflutter.aero.euler.flux import SchemeOptions
 from casflutter.aero.euler.fv3d import EulerFV3D
 from casflutter.aero.euler.linear import fluid_operators
 from casflutter.aero.euler.motion3d import WingSectionMotion
-from casflutter.aero.euler.steady import solve_steady
+from casflutter.aero.euler.steady import solve_steady_sequenced
 from casflutter.aero.euler.wing_grid import WING_LEVELS, WingPlanform, make_wing_grid
 from casflutter.errors import CaseError
 
-__all__ = ["EulerWing", "prolong_wing"]
+__all__ = ["EulerWing", "planform_in_root_chords", "prolong_wing"]
+
+
+def planform_in_root_chords(semispan: float, root_chord: float, ea_fraction: float,
+                            **planform) -> WingPlanform:
+    """The grid planform of a wing given in metres: lengths in root chords, twisted about
+    the elastic axis (``planform``: taper, sweep_le_deg, dihedral_deg, twist_*_deg)."""
+    return WingPlanform(semi_span=semispan / root_chord, twist_axis=ea_fraction, **planform)
 
 
 def prolong_wing(w_coarse, coarse: EulerFV3D, fine: EulerFV3D) -> np.ndarray:
@@ -92,10 +99,10 @@ class EulerWing:
         self.alpha_deg = float(alpha_deg)
         self.backend = backend
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
-        self.planform = WingPlanform(semi_span=self.semispan / self.root_chord, taper=taper,
-                                     sweep_le_deg=sweep_le_deg, dihedral_deg=dihedral_deg,
-                                     twist_root_deg=twist_root_deg,
-                                     twist_tip_deg=twist_tip_deg, twist_axis=self.ea_fraction)
+        self.planform = planform_in_root_chords(
+            self.semispan, self.root_chord, self.ea_fraction, taper=taper,
+            sweep_le_deg=sweep_le_deg, dihedral_deg=dihedral_deg,
+            twist_root_deg=twist_root_deg, twist_tip_deg=twist_tip_deg)
         names = list(WING_LEVELS)
         if isinstance(level, str) and level in names:
             chain = names[:names.index(level) + 1]
@@ -153,20 +160,14 @@ class EulerWing:
                                    converged=bool(d["converged"]),
                                    residual_history=tuple(d["history"]),
                                    info=json.loads(str(d["info"])))
-        w0, res, steps = None, None, []
-        for k, (fv, mo) in enumerate(self._levels):
-            X = mo.positions(q)
-            if k > 0:
-                w0 = prolong_wing(res.w, self._levels[k - 1][0], fv)
-            r0 = float(np.linalg.norm(fv.residual(fv.uniform_state(mach, self.alpha_deg),
-                                                  mach, self.alpha_deg, X)))
-            direct = self.backend in ("pardiso", "superlu")
-            res = solve_steady(fv, mach, self.alpha_deg, X, w0=w0, r0=r0, rtol=rtol,
-                               maxiter=maxiter, backend=self.backend if direct else "krylov",
-                               preconditioner="ilu0", pivot=(0.25, 0.0))
-            steps.append(res.n_steps)
-            if not res.success:
-                break
+        direct = self.backend in ("pardiso", "superlu")
+        results = solve_steady_sequenced(
+            [fv for fv, _ in self._levels], mach, self.alpha_deg,
+            [mo.positions(q) for _, mo in self._levels], prolong=prolong_wing,
+            stop_on_failure=True, rtol=rtol, maxiter=maxiter,
+            backend=self.backend if direct else "krylov", preconditioner="ilu0",
+            pivot=(0.25, 0.0))
+        res, steps = results[-1], [r.n_steps for r in results]
         info = {"cl": res.cl, "cd": res.cd, "n_steps": steps, "wall_time": res.wall_time,
                 "message": res.message, "grid": self.grid.name,
                 "cells": int(self.fv.n_cells), "timings": res.timings}
