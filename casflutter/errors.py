@@ -28,8 +28,13 @@ def handle_failure(result, on_failure: str):
     if on_failure not in ("return", "warn", "raise"):
         raise ValueError(f"on_failure must be 'return', 'warn' or 'raise', not {on_failure!r}")
     if not result.success:
+        # the result's summary names the solver and the problem (its first line: one line,
+        # as the CLI prints it); the bare message alone need not say which solver failed
+        summary = getattr(result, "summary", None)
+        text = summary().splitlines()[0] if callable(summary) else ""
+        text = text if result.message in text else result.message
         if on_failure == "raise":
-            raise ConvergenceError(result.message)
+            raise ConvergenceError(text)
         if on_failure == "warn":
-            warnings.warn(result.message, CasflutterWarning, stacklevel=3)
+            warnings.warn(text, CasflutterWarning, stacklevel=3)
     return result
