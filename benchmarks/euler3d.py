@@ -166,7 +166,7 @@ def run(levels, periods, altitude_km):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--levels", nargs="+", default=["tiny"])
+    ap.add_argument("--levels", nargs="+", default=["tiny"], choices=("tiny", "coarse", "medium"))
     ap.add_argument("--periods", type=float, default=2.0)
     ap.add_argument("--altitude", type=float, default=6.0, help="km")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "out" / "euler3d.json"))
