@@ -131,7 +131,7 @@ def build_aero(spec, structural):
         return EulerWing(structural.semispan, structural.chord,
                          structural.x_elastic_axis / structural.chord, level=spec.level,
                          alpha_deg=spec.alpha_deg, farfield_chords=spec.farfield_chords,
-                         backend=spec.backend,
+                         backend=spec.backend, symmetry=spec.symmetry,
                          cache_dir=None if spec.cache_dir is None else str(spec.cache_dir),
                          **_wing_planform_args(spec, structural))
     if spec.model == "dlm":

@@ -1545,6 +1545,10 @@ class Euler3DSpec(_Spec):
                                 "FGMRES; pardiso/superlu: both direct")
     cache_dir: Path | None = declare("path", default=None,
                                      desc="cache folder (relative to the case file)")
+    symmetry: str = declare("choice", default="symmetric",
+                            choices=("symmetric", "antisymmetric"),
+                            desc="motion of the full wing: perturbation mirrored or "
+                                 "anti-mirrored at the root plane (steady flow symmetric)")
 
     @classmethod
     def _read_nested(cls, mapping, values, path, ctx):

@@ -128,3 +128,24 @@ def test_pitch_moment_is_the_moment_about_the_elastic_axis(wing):
     f = fv.forces(w, M, wing.alpha_deg, pivot=wing.motion.axis_points[0])
     assert g[0::2].sum() == pytest.approx(f.force[2], rel=1e-12)
     assert g[1::2].sum() == pytest.approx(f.moment[1], rel=1e-3)
+
+
+def test_antisymmetric_wing_changes_only_the_fluid_rows_at_the_root_plane(wing):
+    """The anti-mirrored perturbation touches A_ff in the two cell layers next to the
+    symmetry plane and nothing else (the root section does not move); route 3 is refused."""
+    from casflutter.aero.base import SteadyState
+
+    anti = EulerWing(6.096, 1.8288, 0.33, level="tiny", alpha_deg=2.0, twist_tip_deg=-1.0,
+                     symmetry="antisymmetric")
+    assert wing.supports_route3 and not anti.supports_route3
+    steady = SteadyState(mach=M, x_if0=np.zeros(wing.interface.size),
+                         w0=_state(wing).ravel())
+    sym, asym = wing.operators(steady), anti.operators(steady)
+    for name in ("B0", "B1", "C", "D0", "D1"):
+        assert abs(getattr(sym, name) - getattr(asym, name)).max() == 0.0, name
+    diff = abs(sym.A_ff - asym.A_ff).tocoo()
+    rows = np.unique(diff.row[diff.data > 1e-12 * abs(sym.A_ff).max()]) // 5
+    k = np.unravel_index(rows, wing.fv.cell_shape, order="F")[2]
+    assert rows.size > 0 and set(np.unique(k)) == {0, 1}
+    with pytest.raises(Exception, match="symmetry"):
+        EulerWing(6.096, 1.8288, 0.33, level="tiny", symmetry="mirror")

@@ -216,7 +216,7 @@ def _right(PL, PR, PRR, opts):
 
 
 def face_kernel(kind: str, opts: SchemeOptions, flux: FaceFlux | None = None,
-                with_pinf_jacobian: bool = False, ndim: int = 2):
+                with_pinf_jacobian: bool = False, ndim: int = 2, antisymmetric: bool = False):
     """CasADi Functions ``(x[n_in], pinf[n_var]) -> F[n_var]`` and ``-> (F, J[n_var x n_in])``
     for one face kind in ``ndim`` dimensions (and ``-> dF/dpinf`` if
     ``with_pinf_jacobian``; only the far field depends on it). ``n_in = n_inputs(ndim)``.
@@ -234,6 +234,14 @@ def face_kernel(kind: str, opts: SchemeOptions, flux: FaceFlux | None = None,
                W_L = mirror(W_R) (S points into the fluid).
     farfield : slot b = last cell (first order); W_R = Riemann-invariant boundary state (S
                points out of the fluid).
+
+    ``antisymmetric`` (nearwall and wall only): the Jacobian ``J`` of a perturbation that is
+    anti-mirrored across the boundary, as at a symmetry plane under antisymmetric motion of
+    a symmetric steady flow. There the ghost perturbation is ``-M dP`` instead of ``+M dP``
+    (M the velocity reflection), so every mirrored state is taken as ``mirror(2 P0 - P)``
+    about the linearisation point ``P0 = P``: the flux ``F`` is unchanged and ``J`` is the
+    anti-mirrored one, exactly. Only the state columns of ``J`` are meaningful for the
+    symmetry-plane faces this serves (an antisymmetric motion does not move the plane).
     """
     flux = flux or RoeFlux()
     g = opts.gamma
@@ -249,9 +257,20 @@ def face_kernel(kind: str, opts: SchemeOptions, flux: FaceFlux | None = None,
     Pa, Pb, Pc, Pd = (prim([w[k] for k in range(nv)], g) for w in (wa, wb, wc, wd))
     Pinf = [pinf[k] for k in range(nv)]
     second = opts.order == 2
+    if antisymmetric and kind not in ("nearwall", "wall"):
+        raise ValueError(f"an antisymmetric kernel exists for nearwall and wall faces, not {kind!r}")
+    # x0: the linearisation point of an anti-mirrored ghost (substituted by x below)
+    x0 = ca.SX.sym("x0", x.numel()) if antisymmetric else None
+
+    def ghost(P, Sm, vSm):
+        if not antisymmetric:
+            return mirror(P, Sm, vSm)
+        P0 = [ca.substitute(p_, x, x0) for p_ in P]
+        return mirror([2.0 * a - b for a, b in zip(P0, P)], Sm, vSm)
+
     if kind == "interior" or kind == "nearwall":
         if kind == "nearwall":
-            Pa = mirror(Pb, Sw, vSw)
+            Pa = ghost(Pb, Sw, vSw)
         if second:
             WL = _left(Pa, Pb, Pc, opts)
             WR = _right(Pb, Pc, Pd, opts)
@@ -259,11 +278,11 @@ def face_kernel(kind: str, opts: SchemeOptions, flux: FaceFlux | None = None,
             WL, WR = Pb, Pc
     elif kind == "wall":
         if second:
-            Pg = mirror(Pc, S, vS)
+            Pg = ghost(Pc, S, vS)
             WR = _right(Pg, Pc, Pd, opts)
         else:
             WR = Pc
-        WL = mirror(WR, S, vS)
+        WL = ghost(WR, S, vS)
     elif kind == "farfield":
         WL = Pb
         WR = riemann_farfield(Pb, Pinf, S, vS, g)
@@ -273,6 +292,9 @@ def face_kernel(kind: str, opts: SchemeOptions, flux: FaceFlux | None = None,
     # dense: the mapped buffer output is read as a dense (n_var x n_in) column-major block
     J = ca.densify(ca.jacobian(F, x))
     name = f"face_{kind}_o{opts.order}_{ndim}d"
+    if antisymmetric:
+        F, J = (ca.substitute(e, x0, x) for e in (F, J))
+        name += "_anti"
     fF = ca.Function(name, [x, pinf], [F], ["x", "pinf"], ["F"])
     fJ = ca.Function(name + "_jac", [x, pinf], [F, J], ["x", "pinf"], ["F", "J"])
     if with_pinf_jacobian:

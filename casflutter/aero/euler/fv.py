@@ -158,6 +158,9 @@ class FiniteVolume:
     """
 
     ndim = 2
+    #: per face kind, the mask of the faces whose mirror boundary is a symmetry plane
+    #: (where an antisymmetric perturbation is anti-mirrored); empty: no symmetry plane
+    symmetry_faces: dict = {}
 
     def _init_core(self, opts: SchemeOptions | None, parallel: int):
         self.opts = opts or SchemeOptions()
@@ -226,13 +229,14 @@ class FiniteVolume:
                                  self._jmaps[kind]]
         self._diag_pos = next(pos).reshape(self.n_cells, nv, nv)
 
-    def _kernel(self, kind, order, jac):
-        key = (kind, order, jac)
+    def _kernel(self, kind, order, jac, antisymmetric=False):
+        key = (kind, order, jac, antisymmetric)
         if key not in self._kernels:
             opts = SchemeOptions(*((self.opts.gamma, order) + self.opts.key()[2:]))
-            fF, fJ = face_kernel(kind, opts, ndim=self.ndim)
-            fs = self.sets[kind]
-            self._kernels[key] = _Mapped(fJ if jac else fF, fs.face.size, self._parallel)
+            fF, fJ = face_kernel(kind, opts, ndim=self.ndim, antisymmetric=antisymmetric)
+            n = (int(self.symmetry_faces[kind].sum()) if antisymmetric
+                 else self.sets[kind].face.size)
+            self._kernels[key] = _Mapped(fJ if jac else fF, n, self._parallel)
         return self._kernels[key]
 
     # ------------------------------------------------------------------ geometry
@@ -317,17 +321,34 @@ class FiniteVolume:
         return self._scatter({k: v[0] for k, v in ff.items()})
 
     def jacobian(self, w, mach, alpha_deg=0.0, X=None, Xd=None, *, order=None,
-                 diag=None, return_residual=False, circulation: float = 0.0):
+                 diag=None, return_residual=False, circulation: float = 0.0,
+                 antisymmetric: bool = False):
         """Exact dR/dw (n, n) CSR of the residual of ``order`` (limiter included), at fixed
         far-field ``circulation``.
 
         ``diag`` (n_cells,) optional: adds ``diag[c] * I`` on the diagonal blocks
-        (pseudo-time term) without changing the pattern.
+        (pseudo-time term) without changing the pattern. ``antisymmetric``: the Jacobian of
+        perturbations anti-mirrored at the symmetry plane (:attr:`symmetry_faces`) about a
+        symmetric ``w``; the residual returned is the same.
         """
         nv = self.nv
         w = np.asarray(w, dtype=float).reshape(self.n_cells, nv)
+        order = order or self.opts.order
         ff = self.face_fluxes(w, mach, alpha_deg, X, Xd, order=order, jac=True,
                               circulation=circulation)
+        if antisymmetric:
+            if not self.symmetry_faces:
+                raise ValueError("antisymmetric perturbations need a symmetry plane; this "
+                                 "grid has none")
+            S, vS = self.geometry(X, Xd)
+            for kind, mask in self.symmetry_faces.items():
+                fs = self.sets[kind]
+                xin = self._inputs(fs, w, S, vS)[mask]
+                res = self._kernel(kind, order, True, antisymmetric=True)(
+                    xin, np.zeros((xin.shape[0], nv)))
+                Jk = ff[kind][1].copy()
+                Jk[mask] = res[1].reshape(-1, n_inputs(self.ndim), nv)
+                ff[kind] = (ff[kind][0], Jk)
         pos_all, val_all = [], []
         for kind in self.sets:
             Jk = ff[kind][1]                      # (n, n_in, n_var): [face, input, output]

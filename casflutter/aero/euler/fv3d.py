@@ -165,6 +165,11 @@ class EulerFV3D(FiniteVolume):
         # the body: wall patches (not the symmetry plane, which the "wall" kernel also serves)
         self.body_mask = kinds == "wall"
         self.body_faces = self.sets["wall"].face[self.body_mask]
+        plane = self.sets["wall"].face[kinds == "symmetry"]
+        self.symmetry_faces = {}
+        if plane.size:
+            self.symmetry_faces = {"wall": kinds == "symmetry",
+                                   "nearwall": np.isin(self.sets["nearwall"].aux, plane)}
 
     def _cells(self, d, planes, trans):
         """Cell ids at index ``planes`` along d and transverse index arrays ``trans``."""
@@ -232,8 +237,11 @@ class EulerFV3D(FiniteVolume):
             wall_patch.append(patch[m])
         m = code == 2
         if m.any():
+            # the kernel's vector points out of the fluid (-sign times the grid's); the cell
+            # is on the grid vector's right on the low end, on its left on the high end
             c0 = cells[m, 0]
-            parts["farfield"].append((np.stack([neg[m], c0, neg[m], neg[m]], 1), c0, neg[m],
+            left, right = (neg[m], c0) if side == 0 else (c0, neg[m])
+            parts["farfield"].append((np.stack([neg[m], c0, neg[m], neg[m]], 1), left, right,
                                       face[m], neg[m], np.full(m.sum(), -sign)))
         m = code == 1
         if m.any():

@@ -52,18 +52,24 @@ class LinearisedEuler:
 
 
 def fluid_operators(fv, w0, mach: float, alpha_deg: float, X, Xq, Sq, *,
-                    circulation: float = 0.0, approx: bool = False):
+                    circulation: float = 0.0, approx: bool = False,
+                    antisymmetric: bool = False):
     """``(A_ff, A_ff_approx or None, B0, B1)`` of the module docstring for any
     :class:`~casflutter.aero.euler.fv.FiniteVolume` (2D or 3D): node directions ``Xq``
-    (dX/dq_k, shaped like ``X``), ``Sq`` (n_q, n_if) scaling the interface to q."""
+    (dX/dq_k, shaped like ``X``), ``Sq`` (n_q, n_if) scaling the interface to q.
+    ``antisymmetric``: perturbations anti-mirrored at the symmetry plane (3D half wing
+    under antisymmetric motion; the motion must leave the plane in place, so B0 and B1 are
+    those of the symmetric half model)."""
     w0 = np.asarray(w0, dtype=float).reshape(fv.n_cells, fv.nv)
     vinv = 1.0 / np.repeat(fv.volumes(X), fv.nv)
-    Rw = fv.jacobian(w0, mach, alpha_deg, X, circulation=circulation)
+    Rw = fv.jacobian(w0, mach, alpha_deg, X, circulation=circulation,
+                     antisymmetric=antisymmetric)
     A = -(0.5 / mach) * sp.diags(vinv) @ Rw
     A1 = None
     if approx:
         A1 = sp.csc_matrix(-(0.5 / mach) * sp.diags(vinv) @ fv.jacobian(
-            w0, mach, alpha_deg, X, order=1, circulation=circulation))
+            w0, mach, alpha_deg, X, order=1, circulation=circulation,
+            antisymmetric=antisymmetric))
     dRx, dRv = fv.geometric_derivatives(w0, mach, alpha_deg, X, Xq, Xq,
                                         circulation=circulation)
     dV = np.stack([(w0 * fv.volumes_derivative(X, d)[:, None]).ravel() for d in Xq], 1)

@@ -79,20 +79,32 @@ class EulerWing:
         far cheaper than as many Krylov solves -- and FGMRES for "krylov".
     cache_dir : path, optional
         Steady states (npz keyed by a hash of grid, flow and scheme).
+    symmetry : str
+        The motion of the full wing this half wing stands for: "symmetric" (the
+        perturbation mirrored at the root plane) or "antisymmetric" (anti-mirrored: the
+        wings move in opposite senses, e.g. a roll-type flutter). The steady flow is
+        symmetric either way. Antisymmetric needs the root section at rest (a clamped
+        or antisymmetrically constrained root: the motion does not move the plane) and
+        has no route 3 (a symmetric steady load does no work on antisymmetric motion; the
+        static shape is the symmetric model's).
     """
-
-    supports_route3 = True
 
     def __init__(self, semispan: float, root_chord: float, ea_fraction: float = 0.33, *,
                  section="parabolic4", level="coarse", taper: float = 1.0,
                  sweep_le_deg: float = 0.0, dihedral_deg: float = 0.0,
                  twist_root_deg: float = 0.0, twist_tip_deg: float = 0.0,
                  alpha_deg: float = 0.0, farfield_chords: float = 20.0,
-                 backend: str = "auto", cache_dir=None, scheme: SchemeOptions | None = None):
+                 backend: str = "auto", cache_dir=None, scheme: SchemeOptions | None = None,
+                 symmetry: str = "symmetric"):
         if not (np.isfinite(semispan) and semispan > 0):
             raise CaseError(f"euler3d: semispan: must be > 0, got {semispan!r}")
         if not (np.isfinite(root_chord) and root_chord > 0):
             raise CaseError(f"euler3d: root_chord: must be > 0, got {root_chord!r}")
+        if symmetry not in ("symmetric", "antisymmetric"):
+            raise CaseError(f"euler3d: symmetry: must be symmetric or antisymmetric, got "
+                            f"{symmetry!r}")
+        self.symmetry = symmetry
+        self.supports_route3 = symmetry == "symmetric"
         self.semispan, self.root_chord = float(semispan), float(root_chord)
         self.semichord = 0.5 * self.root_chord
         self.ea_fraction = float(ea_fraction)
@@ -213,7 +225,8 @@ class EulerWing:
         w0 = np.asarray(steady.w0, dtype=float).reshape(self.fv.n_cells, self.fv.nv)
         # no first-order approximation: in 3D its LU is the expensive part, and without one
         # the Krylov resolvent preconditions by ILU(0) of the exact shifted operator
-        A, A1, B0, B1 = fluid_operators(self.fv, w0, mach, self.alpha_deg, X, Xq, Sq)
+        A, A1, B0, B1 = fluid_operators(self.fv, w0, mach, self.alpha_deg, X, Xq, Sq,
+                                        antisymmetric=self.symmetry == "antisymmetric")
         C, DX, DXd = self.fv.generalised_force_derivatives(w0, mach, self.alpha_deg, X,
                                                            self._phi_faces, Xq, Xq)
         G = sp.diags(self._G(mach))
@@ -222,4 +235,4 @@ class EulerWing:
                              D1=sp.csr_matrix(2.0 * mach * (G @ DXd @ Sq)),
                              D2=sp.csr_matrix((self.interface.size,) * 2),
                              ref_length=self.semichord, mach=mach, interface=self.interface,
-                             has_static_dependence=True, A_ff_approx=A1)
+                             has_static_dependence=self.supports_route3, A_ff_approx=A1)
