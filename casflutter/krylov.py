@@ -33,7 +33,7 @@ import scipy.sparse.linalg as spla
 from casflutter.errors import ConvergenceError
 
 __all__ = ["KrylovCounter", "KrylovSolver", "PRECONDITIONERS", "build_preconditioner",
-           "fgmres", "ILU0", "FirstOrderLU", "SpILU"]
+           "fgmres", "fgmres_block", "ILU0", "FirstOrderLU", "SpILU"]
 
 #: relative residual of every Krylov solve. Measured on the Isogai tiny case
 #: (benchmarks/krylov.py, rtol_sweep): the Schur eigenvalue differs from the direct one by
@@ -152,7 +152,48 @@ def _ilu_kernels():
                 w[indices[p]] -= data[p] * w[i]
         return w
 
-    _ILU_KERNELS.update(factor=factor, solve_n=solve_n, solve_t=solve_t)
+    # the same sweeps on k right-hand sides at once (b: (n, k) C-contiguous): one pass over
+    # the factor for all of them
+    @nb.njit(cache=True)
+    def solve_n_block(indptr, indices, data, diag, b):
+        n, k = b.shape
+        y = b.copy()
+        for i in range(n):
+            for p in range(indptr[i], diag[i]):
+                d, c = data[p], indices[p]
+                for r in range(k):
+                    y[i, r] -= d * y[c, r]
+        for i in range(n - 1, -1, -1):
+            for p in range(diag[i] + 1, indptr[i + 1]):
+                d, c = data[p], indices[p]
+                for r in range(k):
+                    y[i, r] -= d * y[c, r]
+            piv = data[diag[i]]
+            for r in range(k):
+                y[i, r] /= piv
+        return y
+
+    @nb.njit(cache=True)
+    def solve_t_block(indptr, indices, data, diag, b):
+        n, k = b.shape
+        w = b.copy()
+        for i in range(n):
+            piv = data[diag[i]]
+            for r in range(k):
+                w[i, r] /= piv
+            for p in range(diag[i] + 1, indptr[i + 1]):
+                d, c = data[p], indices[p]
+                for r in range(k):
+                    w[c, r] -= d * w[i, r]
+        for i in range(n - 1, -1, -1):
+            for p in range(indptr[i], diag[i]):
+                d, c = data[p], indices[p]
+                for r in range(k):
+                    w[c, r] -= d * w[i, r]
+        return w
+
+    _ILU_KERNELS.update(factor=factor, solve_n=solve_n, solve_t=solve_t,
+                        solve_n_block=solve_n_block, solve_t_block=solve_t_block)
     return _ILU_KERNELS
 
 
@@ -192,11 +233,10 @@ class ILU0:
         dtype = np.result_type(v.dtype, data.dtype)
         v = np.ascontiguousarray(v, dtype=dtype)
         data = data.astype(dtype, copy=False)
-        if trans == "N":
-            return self._k["solve_n"](self._indptr, self._indices, data, self._diag, v)
         if trans == "H":
             data = data.conj()
-        return self._k["solve_t"](self._indptr, self._indices, data, self._diag, v)
+        kind = ("solve_n" if trans == "N" else "solve_t") + ("_block" if v.ndim == 2 else "")
+        return self._k[kind](self._indptr, self._indices, data, self._diag, v)
 
 
 class SpILU:
@@ -230,9 +270,13 @@ def build_preconditioner(kind: str, matrix):
 # -- FGMRES ------------------------------------------------------------------------------------
 
 
+_DGKS = 1.0 / np.sqrt(2.0)
+
+
 def fgmres(matvec, b, psolve, *, rtol=DEFAULT_RTOL, restart=60, maxiter=600, x0=None,
            dtype=None):
-    """Right-preconditioned flexible GMRES(restart) with CGS2 orthogonalisation.
+    """Right-preconditioned flexible GMRES(restart), classical Gram-Schmidt with DGKS
+    reorthogonalisation.
 
     Right preconditioning makes the least-squares residual the true residual of the exact
     operator (left preconditioning would check ``|M^-1 r|``), and the flexible form allows
@@ -240,90 +284,136 @@ def fgmres(matvec, b, psolve, *, rtol=DEFAULT_RTOL, restart=60, maxiter=600, x0=
     preconditioner). Returns (x, iterations, true relative residual); the true residual is
     recomputed at every restart and at the end, so the reported value is never the
     recurrence's estimate. ``dtype``: of the operator (complex for a complex shift even when
-    ``b`` is real).
+    ``b`` is real). One right-hand side of :func:`fgmres_block`.
     """
     b = np.asarray(b)
-    dtype = np.result_type(b.dtype, float, dtype or float)
-    bnorm = np.linalg.norm(b)
-    n = b.shape[0]
-    if bnorm == 0.0:
-        return np.zeros(n, dtype), 0, 0.0
-    x = np.zeros(n, dtype) if x0 is None else np.array(x0, dtype=dtype)
-    r = b - matvec(x) if x0 is not None else b.astype(dtype, copy=True)
-    beta = np.linalg.norm(r)
-    its = 0
+    X, its, res = fgmres_block(lambda V: matvec(V[:, 0])[:, None], b[:, None],
+                               lambda V: psolve(V[:, 0])[:, None], rtol=rtol, restart=restart,
+                               maxiter=maxiter, x0=None if x0 is None else np.asarray(x0)[:, None],
+                               dtype=dtype)
+    return X[:, 0], int(its[0]), float(res[0])
+
+
+def fgmres_block(matvec, B, psolve, *, rtol=DEFAULT_RTOL, restart=60, maxiter=600, x0=None,
+                 dtype=None):
+    """:func:`fgmres` on the k columns of ``B`` (n, k) at once: k independent Arnoldi
+    processes in lockstep, so every operator product and preconditioner application is one
+    call on the (n, k_active) block of the columns still iterating -- the operator's and
+    the factor's entries are read once per step for all of them (the saving; the Krylov
+    spaces are not shared, so each column takes the iterations it would alone).
+
+    ``matvec``, ``psolve``: (n, j) -> (n, j). Columns stop when their least-squares
+    residual reaches ``rtol`` and leave the block; all restart together. Returns
+    (X (n, k), iterations (k,), true relative residuals (k,)).
+    """
+    B = np.asarray(B)
+    n, k = B.shape
+    dtype = np.result_type(B.dtype, float, dtype or float)
+    bnorm = np.linalg.norm(B, axis=0)
+    X = np.zeros((n, k), dtype) if x0 is None else np.array(x0, dtype=dtype).reshape(n, k)
+    R = B.astype(dtype, copy=True)
+    if x0 is not None:
+        R -= matvec(X)
+    beta = np.linalg.norm(R, axis=0)
+    its = np.zeros(k, dtype=np.int64)
+    zero = bnorm == 0.0
+    X[:, zero] = 0.0
+    beta[zero] = 0.0
+    safe = np.where(zero, 1.0, bnorm)
     while True:
-        if beta <= rtol * bnorm or its >= maxiter:
-            return x, its, beta / bnorm
-        m = min(restart, maxiter - its)
-        # bases stored by rows (contiguous vectors); V^H w is formed as conj(V conj(w)) so
-        # no conjugated copy of V is made per iteration
-        Vk = np.zeros((m + 1, n), dtype)
-        Zk = np.zeros((m, n), dtype)
-        H = np.zeros((m + 1, m), dtype)
-        cs = np.zeros(m, dtype)
-        sn = np.zeros(m, dtype)
-        g = np.zeros(m + 1, dtype)
-        g[0] = beta
-        Vk[0] = r / beta
-        j = 0
+        act = np.flatnonzero((beta > rtol * safe) & (its < maxiter))
+        if act.size == 0:
+            return X, its, beta / safe
+        m = int(min(restart, maxiter - its[act].max()))
+        a = act.size
+        # bases by rows (contiguous vectors); V^H w formed as conj(V conj(w)) (no copies)
+        V = np.zeros((a, m + 1, n), dtype)
+        Z = np.zeros((a, m, n), dtype)
+        H = np.zeros((a, m + 1, m), dtype)
+        cs = np.zeros((a, m), dtype)
+        sn = np.zeros((a, m), dtype)
+        g = np.zeros((a, m + 1), dtype)
+        g[:, 0] = beta[act]
+        V[:, 0] = (R[:, act] / beta[act]).T
+        steps = np.zeros(a, dtype=np.int64)         # Arnoldi steps taken this cycle
+        live = np.ones(a, dtype=bool)
         for j in range(m):
-            z = psolve(Vk[j])
-            Zk[j] = z
-            w = np.asarray(matvec(z), dtype=dtype)
-            its += 1
-            # classical Gram-Schmidt twice: two BLAS-2 passes instead of j BLAS-1 ones
-            V = Vk[:j + 1]
-            h = (V @ w.conj()).conj()
-            w = w - h @ V
-            h2 = (V @ w.conj()).conj()
-            w = w - h2 @ V
-            H[:j + 1, j] = h + h2
-            hn = np.linalg.norm(w)
-            H[j + 1, j] = hn
-            if hn > 0:
-                Vk[j + 1] = w / hn
-            for i in range(j):                      # previous Givens rotations
-                t = cs[i] * H[i, j] + sn[i] * H[i + 1, j]
-                H[i + 1, j] = -np.conj(sn[i]) * H[i, j] + cs[i] * H[i + 1, j]
-                H[i, j] = t
-            a_, b_ = H[j, j], H[j + 1, j]
-            den = np.hypot(abs(a_), abs(b_))
-            if den == 0:
-                cs[j], sn[j] = 1.0, 0.0
-            else:
-                cs[j] = abs(a_) / den
-                sn[j] = (a_ / abs(a_) if abs(a_) > 0 else 1.0) * np.conj(b_) / den
-            H[j, j] = cs[j] * a_ + sn[j] * b_
-            H[j + 1, j] = 0.0
-            g[j + 1] = -np.conj(sn[j]) * g[j]
-            g[j] = cs[j] * g[j]
-            if abs(g[j + 1]) <= 0.5 * rtol * bnorm or hn == 0:
+            cur = np.flatnonzero(live)
+            if cur.size == 0:
                 break
-        k = j + 1
-        y = np.linalg.solve(np.triu(H[:k, :k]), g[:k]) if k else np.zeros(0, dtype)
-        x = x + y @ Zk[:k]
-        r = b - matvec(x)
-        beta = np.linalg.norm(r)
+            Zj = np.asarray(psolve(np.ascontiguousarray(V[cur, j].T)))
+            Z[cur, j] = Zj.T
+            W = np.asarray(matvec(Zj), dtype=dtype).T.copy()        # (c, n)
+            its[act[cur]] += 1
+            steps[cur] += 1
+            Hc = np.zeros((cur.size, j + 2), dtype)
+            for q, c in enumerate(cur):
+                # classical Gram-Schmidt, per column on a view of its basis (BLAS-2; gathering
+                # the bases of all columns would copy them every step), and a second pass
+                # only when the first cancelled more than 1 - 1/sqrt(2) of the norm (the
+                # DGKS criterion: "twice is enough", and once is when little cancels)
+                Vc, w = V[c, :j + 1], W[q]
+                before = np.linalg.norm(w)
+                h = (Vc @ w.conj()).conj()
+                w -= h @ Vc
+                if np.linalg.norm(w) < _DGKS * before:
+                    h2 = (Vc @ w.conj()).conj()
+                    w -= h2 @ Vc
+                    h = h + h2
+                Hc[q, :j + 1] = h
+            hn = np.linalg.norm(W, axis=1)
+            Hc[:, j + 1] = hn
+            nz = hn > 0
+            V[cur[nz], j + 1] = W[nz] / hn[nz, None]
+            for i in range(j):                                        # previous rotations
+                t = cs[cur, i] * Hc[:, i] + sn[cur, i] * Hc[:, i + 1]
+                Hc[:, i + 1] = -np.conj(sn[cur, i]) * Hc[:, i] + cs[cur, i] * Hc[:, i + 1]
+                Hc[:, i] = t
+            a_, b_ = Hc[:, j], Hc[:, j + 1]
+            den = np.hypot(np.abs(a_), np.abs(b_))
+            ok = den > 0
+            phase = np.where(np.abs(a_) > 0, a_ / np.where(np.abs(a_) > 0, np.abs(a_), 1.0), 1.0)
+            cs_j = np.where(ok, np.abs(a_) / np.where(ok, den, 1.0), 1.0)
+            sn_j = np.where(ok, phase * np.conj(b_) / np.where(ok, den, 1.0), 0.0)
+            cs[cur, j], sn[cur, j] = cs_j, sn_j
+            Hc[:, j] = cs_j * a_ + sn_j * b_
+            Hc[:, j + 1] = 0.0
+            H[cur, :j + 2, j] = Hc
+            g[cur, j + 1] = -np.conj(sn_j) * g[cur, j]
+            g[cur, j] = cs_j * g[cur, j]
+            done = (np.abs(g[cur, j + 1]) <= 0.5 * rtol * safe[act[cur]]) | ~nz
+            live[cur[done]] = False
+        for c in range(a):
+            kc = int(steps[c])
+            if kc:
+                y = np.linalg.solve(np.triu(H[c, :kc, :kc]), g[c, :kc])
+                X[:, act[c]] += y @ Z[c, :kc]
+        R[:, act] = B[:, act] - matvec(np.ascontiguousarray(X[:, act]))
+        beta[act] = np.linalg.norm(R[:, act], axis=0)
 
 
 class KrylovSolver:
     """FGMRES on one shifted operator with a given preconditioner; a linalg backend.
 
     ``solve(rhs, trans)`` has the interface of the direct backends of
-    :mod:`casflutter.linalg`; several right-hand sides are solved one after the other (a
-    recycled-subspace GCROT(m,k) loop was measured slower, benchmarks/krylov.py).
+    :mod:`casflutter.linalg`; several right-hand sides are iterated together in blocks of
+    ``block`` (:func:`fgmres_block`: one operator product and one preconditioner sweep per
+    step for the block; a recycled-subspace GCROT(m,k) loop was measured slower,
+    benchmarks/krylov.py).
     """
 
     name = "krylov"
 
     def __init__(self, matrix, preconditioner, *, rtol=DEFAULT_RTOL, restart=60,
-                 maxiter=600, counter: KrylovCounter | None = None):
+                 maxiter=600, counter: KrylovCounter | None = None, block: int = 8):
         self._a = sp.csr_matrix(matrix)
         self._at = None
         self.preconditioner = preconditioner
         self.rtol, self.restart, self.maxiter = float(rtol), int(restart), int(maxiter)
         self.counter = KrylovCounter() if counter is None else counter
+        #: right-hand sides iterated together (:func:`fgmres_block`); memory 2 (restart + 1)
+        #: n * block values for the bases
+        self.block = int(block)
         self.last_iterations = 0
 
     def _op(self, trans):
@@ -340,27 +430,32 @@ class KrylovSolver:
         prec = self.preconditioner
 
         def matvec(v):
-            cnt.matvecs += 1
+            cnt.matvecs += v.shape[1] if v.ndim == 2 else 1
             return a @ v
 
         def psolve(v):
-            cnt.preconditioner_applies += 1
+            cnt.preconditioner_applies += v.shape[1] if v.ndim == 2 else 1
             return prec.solve(v, trans)
 
         cols = rhs.reshape(rhs.shape[0], -1)
         out = np.empty(cols.shape, dtype=np.result_type(cols.dtype, a.dtype, float))
         its_total = 0
-        for j in range(cols.shape[1]):
-            x, its, res = fgmres(matvec, cols[:, j], psolve, rtol=self.rtol,
-                                 restart=self.restart, maxiter=self.maxiter, dtype=out.dtype)
-            cnt.iterations += its
-            its_total += its
-            if not res <= self.rtol:
+        for j0 in range(0, cols.shape[1], self.block):
+            sl = slice(j0, j0 + self.block)
+            x, its, res = fgmres_block(matvec, cols[:, sl], psolve, rtol=self.rtol,
+                                       restart=self.restart, maxiter=self.maxiter,
+                                       dtype=out.dtype)
+            cnt.iterations += int(its.sum())
+            its_total += int(its.sum())
+            bad = np.flatnonzero(~(res <= self.rtol))
+            if bad.size:
+                b = bad[0]
                 err = ConvergenceError(
                     f"FGMRES ({getattr(prec, 'name', 'custom')} preconditioner) did not reach "
-                    f"relative residual {self.rtol:.1e}: {res:.2e} after {its} iterations")
-                err.iterations, err.residual = its, float(res)
+                    f"relative residual {self.rtol:.1e}: {res[b]:.2e} after {its[b]} "
+                    f"iterations (right-hand side {j0 + b})")
+                err.iterations, err.residual = int(its[b]), float(res[b])
                 raise err
-            out[:, j] = x
+            out[:, sl] = x
         self.last_iterations = its_total
         return out.reshape(rhs.shape)

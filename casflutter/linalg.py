@@ -323,7 +323,8 @@ class ShiftedSolver:
         ``reuse`` (a preconditioner built at sigma_p serves every sigma with
         ``|sigma - sigma_p| <= reuse``; default 0.1: the FGMRES iteration count with the lu1
         preconditioner is flat to |sigma - sigma_p| = 0.1 and grows 25-30 % at 0.2 on the
-        tiny, coarse and medium Euler operators, benchmarks/krylov.py).
+        tiny, coarse and medium Euler operators, benchmarks/krylov.py), ``block``
+        (right-hand sides iterated together, default 8).
     """
 
     matrix: sp.spmatrix
@@ -343,7 +344,7 @@ class ShiftedSolver:
         self._pcache: OrderedDict = OrderedDict()      # preconditioners by their shift
         self.fallbacks = 0
         opts = dict(self.krylov or {})
-        unknown = set(opts) - {"precond", "rtol", "restart", "maxiter", "reuse"}
+        unknown = set(opts) - {"precond", "rtol", "restart", "maxiter", "reuse", "block"}
         if unknown:
             raise ValueError(f"unknown krylov option(s) {sorted(unknown)}")
         opts.setdefault("precond", "lu1" if self.preconditioner is not None else "ilu0")
@@ -395,7 +396,7 @@ class ShiftedSolver:
             from casflutter.krylov import KrylovSolver
 
             o = self.krylov
-            kw = {k: o[k] for k in ("rtol", "restart", "maxiter") if k in o}
+            kw = {k: o[k] for k in ("rtol", "restart", "maxiter", "block") if k in o}
             entry = [KrylovSolver(a, self._preconditioner_for(key), counter=self.counter, **kw),
                      a, spla.norm(a)]
         else:

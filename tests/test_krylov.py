@@ -153,3 +153,47 @@ def test_isogai_schur_eigenvalue_through_krylov_equals_direct():
             c = system.resolvent.counter
             assert c.factorizations == 0 and c.iterations > 0
     assert abs(lams[1] - lams[0]) <= 1e-8 * abs(lams[0])
+
+
+@pytest.mark.skipif(not HAS_NUMBA, reason="numba not installed")
+@pytest.mark.parametrize("trans", ["N", "T", "H"])
+def test_block_ilu0_sweeps_equal_the_single_ones(euler_ops, trans):
+    _, _, A, _ = euler_ops
+    P = build_preconditioner("ilu0", (A - (0.05 + 0.4j) * sp.identity(A.shape[0])).tocsc())
+    rng = np.random.default_rng(7)
+    V = rng.standard_normal((A.shape[0], 3)) + 1j * rng.standard_normal((A.shape[0], 3))
+    block = P.solve(V, trans)
+    for j in range(3):
+        single = P.solve(V[:, j], trans)
+        assert np.abs(block[:, j] - single).max() <= 1e-13 * np.abs(single).max()
+
+
+def test_block_fgmres_takes_each_column_its_own_iterations(euler_ops):
+    """Lockstep block FGMRES = one FGMRES per column: same solutions to the tolerance and the
+    same iteration count per column (the columns do not share a Krylov space), one block
+    product per step; a zero column stays zero, and a column that converges leaves."""
+    from casflutter.krylov import fgmres, fgmres_block
+
+    _, _, A, A1 = euler_ops
+    sigma = 0.3j
+    a = (A - sigma * sp.identity(A.shape[0])).tocsr()
+    prec = build_preconditioner("lu1", (A1 - sigma * sp.identity(A.shape[0])).tocsc())
+    rng = np.random.default_rng(5)
+    B = rng.standard_normal((A.shape[0], 3)) + 0j
+    B[:, 1] = a @ np.ones(A.shape[0])          # a smooth solution: another iteration count
+    B[:, 2] = 0.0
+    calls = []
+
+    def matvec(V):
+        calls.append(V.shape[1])
+        return a @ V
+
+    X, its, res = fgmres_block(matvec, B, lambda V: prec.solve(V), restart=15, dtype=complex)
+    assert np.all(res <= DEFAULT_RTOL) and its[2] == 0 and np.all(X[:, 2] == 0)
+    for j in (0, 1):
+        x, k, r = fgmres(lambda v: a @ v, B[:, j], prec.solve, restart=15, dtype=complex)
+        assert k == its[j]
+        assert np.linalg.norm(X[:, j] - x) <= 1e-9 * np.linalg.norm(x)
+    assert its[0] != its[1]
+    # the zero column never enters the block; the first to converge leaves it
+    assert max(calls) == 2 and min(calls) == 1
