@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 from casflutter.api import build_model, track_case  # noqa: E402
 from casflutter.aero.dlm import DoubletLattice  # noqa: E402
 from casflutter.aero.rfa import default_lags, fit_roger  # noqa: E402
-from casflutter.case import _Loader, parse_case  # noqa: E402
+from casflutter.case import parse_case, read_case_mapping  # noqa: E402
 from casflutter.stability.flutter import solve_flutter, start_from_track  # noqa: E402
 from casflutter.stability.pk import pk_model  # noqa: E402
 
@@ -46,9 +46,7 @@ CASE = ROOT / "cases" / "goland_dlm.yaml"
 
 
 def _case(chordwise, spanwise, lags=4):
-    import yaml
-
-    data = yaml.load(CASE.read_text(), Loader=_Loader)  # noqa: S506 - SafeLoader subclass
+    data = read_case_mapping(CASE)
     data["aero"].update({"chordwise": chordwise, "spanwise": spanwise, "lags": lags})
     return parse_case(data, str(CASE))
 

@@ -39,6 +39,7 @@ from casflutter.flight import ALTITUDE_RANGE_KM, FLIGHT_PARAMETERS, FlightCondit
 
 __all__ = [
     "load_case",
+    "read_case_mapping",
     "parse_case",
     "describe_schema",
     "schema_markdown",
@@ -2233,6 +2234,21 @@ def load_case(path) -> Case:
         File not found, empty file, YAML syntax error (with the line) or any schema
         problem; always one line ``"<file>: <key.path>: <problem>"``.
     """
+    p = Path(path)
+    case = parse_case(read_case_mapping(p), str(path), base_dir=p.resolve().parent)
+    return dataclasses.replace(case, source_path=p.resolve())
+
+
+def read_case_mapping(path) -> dict:
+    """The YAML mapping of a case file, read as :func:`load_case` reads it (numbers such as
+    ``9.77e6`` are floats, duplicate keys are refused), not yet validated: for scripts
+    that change a section before :func:`parse_case`.
+
+    Raises
+    ------
+    CaseError
+        File not found, not a regular file, empty, or a YAML error (with the line).
+    """
     source = str(path)
     p = Path(path)
     ctx = _Ctx(source, None)
@@ -2264,8 +2280,7 @@ def load_case(path) -> Case:
         ctx.fail("", f"invalid YAML: {type(exc).__name__}: {exc}")
     if data is None:
         ctx.fail("", "empty file (only comments)")
-    case = parse_case(data, source, base_dir=p.resolve().parent)
-    return dataclasses.replace(case, source_path=p.resolve())
+    return data
 
 
 _SCHEMA_SECTIONS = (
