@@ -75,6 +75,7 @@ class FirstOrderLU:
         else:
             self._f = _SuperLU(matrix)
             self.nnz_factor = int(self._f._lu.L.nnz + self._f._lu.U.nnz)
+        self.nbytes = self._f.nbytes
 
     def solve(self, v, trans="N"):
         return self._f.solve(v, trans)
@@ -224,6 +225,7 @@ class ILU0:
             raise ConvergenceError(f"ILU(0) hit a zero pivot in row {bad}")
         self._k = k
         self.nnz_factor = int(a.nnz)
+        self.nbytes = int(self._data.nbytes + self._indices.nbytes + self._indptr.nbytes)
 
     def solve(self, v, trans="N"):
         v = np.asarray(v)
@@ -415,6 +417,12 @@ class KrylovSolver:
         #: n * block values for the bases
         self.block = int(block)
         self.last_iterations = 0
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the operator copies this solver holds (its own CSR and the transpose)."""
+        return sum(int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes)
+                   for m in (self._a, self._at) if m is not None)
 
     def _op(self, trans):
         if trans == "N":

@@ -17,6 +17,7 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import ctypes
+import os
 import threading
 
 import numpy as np
@@ -87,6 +88,17 @@ _MKL = {}
 _MKL_LOCK = threading.Lock()
 
 
+def _sparse_bytes(a) -> int:
+    return int(a.data.nbytes + a.indices.nbytes + a.indptr.nbytes) if sp.issparse(a) else 0
+
+
+def _physical_memory_gb() -> float:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 1e9
+    except (ValueError, OSError, AttributeError):   # not POSIX: assume a small machine
+        return 8.0
+
+
 def _mkl_pardiso():
     """MKL's ``pardiso`` entry point, located through pypardiso (None when unavailable)."""
     with _MKL_LOCK:
@@ -127,7 +139,7 @@ class _Pardiso:
     # 1-based indices as in the MKL manual: user iparm, METIS ordering, no iterative
     # refinement (set after the factorisation, see __init__), pivot perturbation 1e-13, no
     # scaling, no weighted matching
-    _IPARM = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0}
+    _IPARM = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 18: -1}   # 18: report the factor's nnz
     _TRANS = {"N": 0, "H": 1, "T": 2}    # iparm(12)
 
     def __init__(self, matrix):
@@ -151,6 +163,8 @@ class _Pardiso:
         self._alive = True     # from here on __del__ releases MKL's memory, even on failure
         self._call(12, np.zeros((self._n, 1), dtype=self._data.dtype))
         self.perturbed_pivots = int(self._iparm[13])
+        #: bytes held by the factor (its nonzeros; MKL's integer work arrays not counted)
+        self.nbytes = int(max(self._iparm[17], 0)) * self._data.itemsize
         # refinement only when pivots were perturbed: otherwise the backward error is 1e-18
         # already and two refinement steps triple the solve time (medium Euler operator)
         self._iparm[7] = 2 if self.perturbed_pivots else 0
@@ -203,6 +217,7 @@ class _SuperLU:
         # benchmarks/stability.py.
         self._lu = spla.splu(sp.csc_matrix(matrix), permc_spec="MMD_AT_PLUS_A",
                              diag_pivot_thresh=0.01, options={"SymmetricMode": False})
+        self.nbytes = int(self._lu.L.nnz + self._lu.U.nnz) * self._lu.L.dtype.itemsize
 
     def solve(self, rhs, trans):
         if np.iscomplexobj(rhs) and not np.iscomplexobj(self._lu.L.data):
@@ -227,6 +242,7 @@ class _Dense:
 
         self._lu = sla.lu_factor(matrix.toarray() if sp.issparse(matrix) else np.asarray(matrix))
         self._sla = sla
+        self.nbytes = int(self._lu[0].nbytes)
 
     def solve(self, rhs, trans):
         code = {"N": 0, "T": 1, "H": 2}[trans]
@@ -311,6 +327,11 @@ class ShiftedSolver:
         Key of :data:`BACKENDS`, or ``"auto"``.
     cache_size : int
         Number of factorisations kept (least recently used are dropped).
+    cache_gb : float, optional
+        Memory the kept factorisations may hold together (GB); the least recently used
+        are dropped beyond it, the newest always kept. Default: a quarter of the
+        machine's memory (a complex LU of the tiny 3D Euler operator is ~1 GB, so eight
+        of them were 8-10 GB).
     check_rtol : float
         Backward-error bound every solve is checked against.
     preconditioner : sparse (n, n), optional
@@ -331,6 +352,7 @@ class ShiftedSolver:
     mass: sp.spmatrix | None = None
     backend: str = "auto"
     cache_size: int = 8
+    cache_gb: float | None = None
     check_rtol: float = 1e-8
     counter: SolveCounter = field(default_factory=SolveCounter)
     preconditioner: sp.spmatrix | None = None
@@ -341,6 +363,8 @@ class ShiftedSolver:
         n = self.matrix.shape[0]
         self.mass = sp.identity(n, format="csc") if self.mass is None else sp.csc_matrix(self.mass)
         self._cache: OrderedDict = OrderedDict()
+        if self.cache_gb is None:
+            self.cache_gb = 0.25 * _physical_memory_gb()
         self._pcache: OrderedDict = OrderedDict()      # preconditioners by their shift
         self.fallbacks = 0
         opts = dict(self.krylov or {})
@@ -370,7 +394,8 @@ class ShiftedSolver:
         prec = build_preconditioner(self.krylov["precond"], approx)
         self.counter.preconditioner_builds += 1
         self._pcache[sigma] = prec
-        if len(self._pcache) > self.cache_size:
+        while len(self._pcache) > 1 and (len(self._pcache) > self.cache_size
+                                         or self.cached_bytes > self.cache_gb * 1e9):
             self._pcache.popitem(last=False)
         return prec
 
@@ -403,9 +428,19 @@ class ShiftedSolver:
             entry = [factorize(a, self.backend), a, spla.norm(a)]
             self.counter.factorizations += 1
         self._cache[key] = entry
-        if len(self._cache) > self.cache_size:
+        budget = self.cache_gb * 1e9
+        while len(self._cache) > 1 and (len(self._cache) > self.cache_size
+                                        or self.cached_bytes > budget):
             self._cache.popitem(last=False)
         return entry
+
+    @property
+    def cached_bytes(self) -> int:
+        """Bytes held by the cached factorisations (those that report it), the shifted
+        matrices kept for the residual checks and the cached preconditioners."""
+        return (sum(getattr(e[0], "nbytes", 0) + _sparse_bytes(e[1])
+                    for e in self._cache.values())
+                + sum(getattr(p, "nbytes", 0) for p in self._pcache.values()))
 
     def solve(self, sigma: complex, rhs, trans: str = "N"):
         """``(A - sigma V)^{-1} rhs`` (``trans`` "T": transpose, "H": conjugate transpose).

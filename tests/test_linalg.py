@@ -70,3 +70,27 @@ def test_singular_operator_raises():
     A = sp.csr_matrix(_unsymmetric(500).toarray() * 0 + 1e-300)
     with pytest.raises((ConvergenceError, RuntimeError)):
         ShiftedSolver(A, backend="superlu").solve(0.0, np.ones(500))
+
+
+@pytest.mark.parametrize("backend", ["superlu", pytest.param("pardiso", marks=pytest.mark.skipif(
+    not has_pardiso(), reason="pypardiso not installed"))])
+def test_factor_cache_keeps_to_its_memory_budget(backend):
+    """The cache drops least recently used factorisations beyond ``cache_gb`` (the newest
+    always stays) and reports the bytes it holds."""
+    n = 2000
+    rng = np.random.default_rng(0)
+    A = (sp.random(n, n, density=2e-3, random_state=rng) + 4 * sp.identity(n)).tocsc()
+    roomy = ShiftedSolver(A, backend=backend)
+    for sigma in (0.1j, 0.2j, 0.3j):
+        roomy.solve(sigma, np.ones(n))
+    one = roomy.cached_bytes / 3
+    assert len(roomy._cache) == 3 and one > 0
+    tight = ShiftedSolver(A, backend=backend, cache_gb=1.5 * one / 1e9)
+    for sigma in (0.1j, 0.2j, 0.3j):
+        tight.solve(sigma, np.ones(n))
+    assert list(tight._cache) == [0.3j] and tight.counter.factorizations == 3
+    tight.solve(0.3j, np.ones(n))             # the kept one is reused
+    assert tight.counter.factorizations == 3
+    nothing = ShiftedSolver(A, backend=backend, cache_gb=0.0)
+    nothing.solve(0.1j, np.ones(n))
+    assert len(nothing._cache) == 1           # never below one
