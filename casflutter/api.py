@@ -510,11 +510,12 @@ def export_bdf(source, path, *, title: str | None = None):
     """Write the structure of a case, a Model or a structural model as a NASTRAN BDF.
 
     Beams are written as their equivalent frame (``structure.frame.beam_to_spec``: CBEAM,
-    PBEAM with NSM offsets, CONM2, CELAS2, SPC1; COUPMASS 1), NASTRAN frame models as their
-    spec. Reading the file back gives the same K and M (10 significant digits). Returns
+    PBEAM with NSM offsets, CONM2, CELAS2, SPC1; COUPMASS 1), plates as CQUAD4/CTRIA3
+    shells (``plate_to_spec``: PSHELL, MAT1/MAT8, CONM2, RBE2, CELAS2, SPC1), NASTRAN frame
+    models as their spec. Reading the file back gives the same K and M (10 significant digits). Returns
     the path written."""
     from casflutter.io.nastran import write_bdf
-    from casflutter.structure.frame import FrameModel, beam_to_spec
+    from casflutter.structure.frame import FrameModel, beam_to_spec, plate_to_spec
 
     if isinstance(source, Model):
         structural, name = source.structural, source.case.name
@@ -527,8 +528,10 @@ def export_bdf(source, path, *, title: str | None = None):
         spec = beam_to_spec(structural)
     elif isinstance(structural, FrameModel):
         spec = structural.spec
+    elif isinstance(structural, PlateModel):
+        spec = plate_to_spec(structural)
     else:
-        raise CaseError(f"structure: BDF export is available for beam and nastran "
+        raise CaseError(f"structure: BDF export is available for beam, plate and nastran "
                         f"structures, not {type(structural).__name__}")
     return write_bdf(spec, path, title=title or f"casflutter {name}")
 

@@ -1122,6 +1122,8 @@ def _check_wingbox_models(structure, aero, ctx):
 #: card -> the fields of it that can be named parameters "<field> of <CARD> <id>"
 NASTRAN_PARAMETER_FIELDS = {
     "MAT1": ("E", "G", "rho"),
+    "MAT8": ("E1", "rho"),
+    "PSHELL": ("T", "nsm"),
     "PBAR": ("A", "I1", "I2", "J", "nsm"),
     "PBEAM": ("A", "I1", "I2", "J", "nsm", "nsi"),
     "PBARL": ("nsm",),
@@ -1135,6 +1137,7 @@ _NASTRAN_NAME = re.compile(r"^(\w+) of ([A-Z0-9]+) ([1-9][0-9]*)$")
 # bounds of the named values (units are the BDF's): moduli, section constants and masses
 # positive, densities, NSM and springs non-negative, CONM2 offsets a sanity range
 _NASTRAN_BOUNDS = {"E": Decl("float", gt=0, le=1e15), "G": Decl("float", gt=0, le=1e15),
+                   "E1": Decl("float", gt=0, le=1e15), "T": Decl("float", gt=0, le=1e6),
                    "rho": Decl("float", ge=0, le=1e6), "A": Decl("float", gt=0, le=1e12),
                    "I1": Decl("float", gt=0, le=1e12), "I2": Decl("float", gt=0, le=1e12),
                    "J": Decl("float", gt=0, le=1e12), "nsm": Decl("float", ge=0, le=1e9),

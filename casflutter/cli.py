@@ -721,7 +721,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out")
     p.set_defaults(func=cmd_export)
 
-    p = sub.add_parser("bdf", help="the structure as a NASTRAN bulk data file (beam, nastran)")
+    p = sub.add_parser("bdf", help="the structure as a NASTRAN bulk data file (beam, plate, nastran)")
     p.add_argument("case")
     p.add_argument("--output", help="file to write (default: <output folder>/<name>.bdf)")
     p.set_defaults(func=cmd_bdf)

@@ -20,7 +20,7 @@ from casflutter.api import build_structural, load_case
 from casflutter.case import parse_case
 from casflutter.errors import CaseError
 from casflutter.io.nastran import (Bar, Bush, Conm2, Material, NastranSpec, Rbe2, Section,
-                                   Shell, Spring, section_properties, write_bdf)
+                                   Spring, section_properties, write_bdf)
 from casflutter.structure.frame import FrameModel, beam_to_spec
 from casflutter.structure.modes import ModeMap, normal_modes
 
@@ -224,12 +224,6 @@ def test_section_formulas():
     assert J == pytest.approx(0.99**3 * 0.01, rel=1e-12)
     with pytest.raises(ValueError, match="not supported"):
         section_properties("HAT", [1, 2, 3, 4])
-
-
-def test_shells_are_read_but_refused_at_assembly():
-    spec = _cantilever_spec(2, shells=(Shell(50, "CQUAD4", 9, (1, 2, 3, 4)),))
-    with pytest.raises(CaseError, match="CQUAD4 elements are not supported yet"):
-        FrameModel(spec).structure()
 
 
 def test_unknown_parameter_names_are_one_line_errors():
@@ -475,4 +469,4 @@ def test_bdf_command_writes_the_beam(tmp_path, capsys):
     assert out.read_text().count("CONM2*") == 1
     rc = main(["bdf", str(ROOT / "cases" / "typical_section.yaml"), "--output", str(out)])
     assert rc == 2
-    assert "BDF export is available for beam and nastran" in capsys.readouterr().err
+    assert "BDF export is available for beam, plate and nastran" in capsys.readouterr().err

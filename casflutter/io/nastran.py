@@ -3,9 +3,10 @@
 :func:`read_bdf` reads a BDF through pyNastran (optional extra ``casflutter[nastran]``) into
 a :class:`NastranSpec` of plain numbers: grids in basic coordinates, bar/beam elements with
 their orientation vectors, the section properties of PBAR, PBEAM (constant section) and
-PBARL/PBEAML (shapes ROD, TUBE, BAR, BOX), MAT1, CONM2, CELAS1/CELAS2 (PELAS), CBUSH
-(PBUSH K1..K6), RBE2, the SPC set, shell elements (CQUAD4/CTRIA3 with PSHELL, MAT8, kept
-for later assembly) and the PARAMs COUPMASS and WTMASS. :func:`write_bdf` writes such a
+PBARL/PBEAML (shapes ROD, TUBE, BAR, BOX), MAT1, MAT8, CONM2, CELAS1/CELAS2 (PELAS), CBUSH
+(PBUSH K1..K6), RBE2, the SPC set, shell elements (CQUAD4/CTRIA3 with PSHELL: MID1
+membrane, MID2 bending, MID3 transverse shear, T, 12I/T^3, TS/T, NSM; element THETA) and
+the PARAMs COUPMASS and WTMASS. :func:`write_bdf` writes such a
 spec as large-field bulk data (10 significant digits), without pyNastran.
 :func:`read_op2_modes` reads real eigenvectors from an OP2 file (pyNastran).
 
@@ -24,7 +25,7 @@ import numpy as np
 
 from casflutter.errors import CaseError
 
-__all__ = ["Section", "Material", "Bar", "Conm2", "Spring", "Bush", "Rbe2", "Shell",
+__all__ = ["Section", "Material", "Mat8", "ShellProperty", "Bar", "Conm2", "Spring", "Bush", "Rbe2", "Shell",
            "NastranSpec", "section_properties", "read_bdf", "write_bdf", "read_op2_modes",
            "PBARL_SHAPES"]
 
@@ -64,12 +65,50 @@ class Section:
 
 @dataclass(frozen=True)
 class Material:
-    """MAT1: Young's modulus ``E``, shear modulus ``G``, density ``rho``."""
+    """MAT1: Young's modulus ``E``, shear modulus ``G``, density ``rho``; Poisson's ratio
+    ``nu`` (None: E/(2G) - 1, NASTRAN's rule when NU is blank)."""
 
     mid: int
     E: float
     G: float
     rho: float
+    nu: float | None = None
+
+    @property
+    def poisson(self) -> float:
+        return self.E / (2.0 * self.G) - 1.0 if self.nu is None else self.nu
+
+
+@dataclass(frozen=True)
+class Mat8:
+    """MAT8 (orthotropic shell material, material axes 1, 2): moduli ``E1``, ``E2``,
+    ``G12``, transverse shear moduli ``G1Z``, ``G2Z`` (0: NASTRAN's blank = G12 here),
+    Poisson's ratio ``nu12``, density ``rho``."""
+
+    mid: int
+    E1: float
+    E2: float
+    nu12: float
+    G12: float
+    G1Z: float
+    G2Z: float
+    rho: float
+
+
+@dataclass(frozen=True)
+class ShellProperty:
+    """PSHELL ``pid``: materials ``mid1`` (membrane), ``mid2`` (bending), ``mid3``
+    (transverse shear; 0: NASTRAN leaves the plate rigid in shear), thickness ``t``,
+    ``bending_ratio`` 12I/T^3, ``shear_ratio`` TS/T, ``nsm`` (mass per area)."""
+
+    pid: int
+    mid1: int
+    mid2: int
+    mid3: int
+    t: float
+    bending_ratio: float = 1.0
+    shear_ratio: float = 0.833333
+    nsm: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -136,12 +175,14 @@ class Rbe2:
 
 @dataclass(frozen=True)
 class Shell:
-    """CQUAD4/CTRIA3 ``eid`` with property ``pid`` on ``grids`` (read, not yet assembled)."""
+    """CQUAD4/CTRIA3 ``eid`` with property ``pid`` on ``grids`` (3 or 4, NASTRAN order);
+    ``theta`` the material angle (deg) from the element x axis (THETA field)."""
 
     eid: int
     card: str
     pid: int
     grids: tuple
+    theta: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -325,7 +366,13 @@ def read_bdf(path, *, spc=None) -> NastranSpec:
     materials, sections, shell_props = {}, {}, {}
     for mid, mat in model.materials.items():
         if mat.type == "MAT1":
-            materials[mid] = Material(mid, float(mat.e), float(mat.g), float(mat.rho or 0.0))
+            materials[mid] = Material(mid, float(mat.e), float(mat.g), float(mat.rho or 0.0),
+                                      nu=None if mat.nu is None else float(mat.nu))
+        elif mat.type == "MAT8":
+            g12 = float(mat.g12 or 0.0)
+            materials[mid] = Mat8(mid, float(mat.e11), float(mat.e22), float(mat.nu12 or 0.0),
+                                  g12, float(mat.g1z or g12), float(mat.g2z or g12),
+                                  float(mat.rho or 0.0))
     bars, shells, springs, bushes = [], [], [], []
     used_pids = set()
     for eid, e in sorted(model.elements.items()):
@@ -342,7 +389,17 @@ def read_bdf(path, *, spc=None) -> NastranSpec:
             bars.append(Bar(eid, e.type, int(e.pid), int(e.nodes[0]), int(e.nodes[1]), v))
             used_pids.add(int(e.pid))
         elif e.type in ("CQUAD4", "CTRIA3"):
-            shells.append(Shell(eid, e.type, int(e.pid), tuple(int(g) for g in e.nodes)))
+            if isinstance(e.theta_mcid, int):
+                _refuse(e.type, eid, f"MCID={e.theta_mcid}: a material coordinate system is "
+                                     f"not supported (give THETA in degrees)")
+            if not _is_zero(e.zoffset):
+                _refuse(e.type, eid, "ZOFFS offsets are not supported")
+            thick = [t for t in (e.T1, e.T2, e.T3, getattr(e, "T4", None)) if t is not None]
+            if thick or e.tflag not in (0, None):
+                _refuse(e.type, eid, "corner thicknesses T1..T4 / TFLAG are not supported "
+                                     "(the PSHELL T is used)")
+            shells.append(Shell(eid, e.type, int(e.pid), tuple(int(g) for g in e.nodes),
+                                theta=float(e.theta_mcid or 0.0)))
             used_pids.add(int(e.pid))
         elif e.type in ("CELAS1", "CELAS2"):
             k = float(e.k) if e.type == "CELAS2" else float(model.properties[e.pid].k)
@@ -367,15 +424,14 @@ def read_bdf(path, *, spc=None) -> NastranSpec:
     for pid in sorted(used_pids):
         p = model.properties[pid]
         if p.type in ("PBAR", "PBEAM", "PBARL", "PBEAML", "PSHELL"):
-            sections[pid] = _section(pid, p) if p.type != "PSHELL" else None
             if p.type == "PSHELL":
-                shell_props[pid] = {"mid": int(p.mid1 or 0), "t": float(p.t or 0.0),
-                                    "nsm": float(p.nsm or 0.0)}
-                del sections[pid]
+                shell_props[pid] = _shell_property(pid, p, materials)
+            else:
+                sections[pid] = _section(pid, p)
         else:
             _refuse(p.type, pid, "property type is not supported")
     for sec in sections.values():
-        if sec.mid not in materials:
+        if not isinstance(materials.get(sec.mid), Material):
             _refuse(sec.card, sec.pid, f"material {sec.mid} is not a MAT1")
 
     masses = []
@@ -408,6 +464,28 @@ def read_bdf(path, *, spc=None) -> NastranSpec:
                        bushes=tuple(bushes), rbe2=tuple(rbe2), spc=constraints,
                        shells=tuple(shells), shell_properties=shell_props,
                        coupled_mass=coupled, wtmass=wtmass, title=title)
+
+
+def _shell_property(pid, p, materials) -> ShellProperty:
+    """A PSHELL as a ShellProperty; refuses what the flat MITC4 shell cannot represent."""
+    mids = [int(m or 0) for m in (p.mid1, p.mid2, p.mid3)]
+    if p.mid4:
+        _refuse("PSHELL", pid, "MID4 (membrane-bending coupling) is not supported")
+    if not mids[1]:
+        _refuse("PSHELL", pid, "MID2 is blank (membrane only): the shell element needs "
+                               "bending stiffness")
+    if not mids[0]:
+        _refuse("PSHELL", pid, "MID1 is blank (bending only) is not supported")
+    if not p.t or p.t <= 0:
+        _refuse("PSHELL", pid, f"thickness T={p.t} must be positive")
+    for m in mids:
+        if m and not isinstance(materials.get(m), (Material, Mat8)):
+            _refuse("PSHELL", pid, f"material {m} is not a MAT1 or MAT8")
+    z1, z2 = (float(z) if z is not None else None for z in (p.z1, p.z2))
+    if z1 is not None and z2 is not None and not np.isclose(z1, -z2):
+        _refuse("PSHELL", pid, "unsymmetric fibre distances Z1/Z2 are not supported")
+    return ShellProperty(pid, *mids, t=float(p.t), bending_ratio=float(p.twelveIt3 or 1.0),
+                         shear_ratio=float(p.tst or 0.833333), nsm=float(p.nsm or 0.0))
 
 
 def _section(pid, p) -> Section:
@@ -518,7 +596,15 @@ def write_bdf(spec: NastranSpec, path, *, title: str = "casflutter export") -> P
     for g, x in zip(spec.grids, spec.xyz):
         out += _card("GRID", int(g), 0, *map(float, x))
     for m in spec.materials.values():
-        out += _card("MAT1", m.mid, m.E, m.G, None, m.rho)
+        if isinstance(m, Mat8):
+            out += _card("MAT8", m.mid, m.E1, m.E2, m.nu12, m.G12, m.G1Z, m.G2Z, m.rho)
+        else:
+            out += _card("MAT1", m.mid, m.E, m.G, m.nu, m.rho)
+    for p in spec.shell_properties.values():
+        out += _card("PSHELL", p.pid, p.mid1, p.t, p.mid2, p.bending_ratio, p.mid3 or None,
+                     p.shear_ratio, p.nsm)
+    for e in spec.shells:
+        out += _card(e.card, e.eid, e.pid, *e.grids, float(e.theta))
     for s in spec.sections.values():
         if s.card == "PBEAM":
             c1, c2 = s.nsm_offset

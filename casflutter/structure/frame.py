@@ -7,8 +7,16 @@ as in NASTRAN: x from GA to GB, v in plane 1, z = x × v, y = z × x; I1 bends i
 I2 in plane 2), CONM2 (mass with CG offset and inertia about the CG), CELAS1/CELAS2 and
 CBUSH (K1..K6 along the basic axes) springs, RBE2 (dependent DOFs eliminated by the
 transformation u = P u_free, no penalty), SPC/SPC1, and NASTRAN's AUTOSPC (DOFs without
-stiffness, e.g. rotations carried by nothing, are removed). Shell elements are read but not
-assembled yet (CaseError).
+stiffness, e.g. rotations carried by nothing, are removed). CQUAD4/CTRIA3 (PSHELL, MAT1 or
+MAT8) are the flat MITC4 shells of structure/shell.py (triangles as collapsed quads) in
+each element's own plane: local z the normal (G1-G3 x G2-G4), local x NASTRAN's element x
+(the bisector of the diagonals for CQUAD4, G1->G2 for CTRIA3), so a MAT8's THETA is
+measured from the same axis; the 6 DOFs of a grid are shared with bars, springs and masses.
+Membrane from MID1 (with the drilling penalty), bending from MID2 times 12I/T^3, transverse
+shear from MID3 times (TS/T)/(5/6); a blank MID3 (NASTRAN: rigid in shear) takes MID2's
+moduli, since the Mindlin element needs one. Shell mass: (rho1 T + NSM) consistent on the
+translations and rho1 T^3/12 on the rotations (NASTRAN has no rotary plate inertia; it
+keeps M definite, the plate module's choice), whatever COUPMASS says.
 
 Mass: NASTRAN's default lumped mass (PARAM COUPMASS absent or <= 0): (rho A + NSM) L/2 on
 the translations of each end; CBEAM also lumps its torsional inertia rho (I1 + I2) L/2
@@ -19,7 +27,8 @@ of gravity offset c = (M1, M2); the axial and bending-rotation terms of the offs
 order in the section size) are dropped. PARAM WTMASS multiplies every mass.
 
 Named parameters ``"<field> of <CARD> <id>"``: ``E, G, rho of MAT1 mid``; ``A, I1, I2, J,
-nsm of PBAR|PBEAM pid`` (and ``nsi`` of PBEAM); ``nsm of PBARL|PBEAML pid``; ``mass, X1,
+nsm of PBAR|PBEAM pid`` (and ``nsi`` of PBEAM); ``nsm of PBARL|PBEAML pid``; ``E1, rho of MAT8 mid``, ``T, nsm of PSHELL
+pid`` (a shell material's other moduli keep their ratios to E or E1); ``mass, X1,
 X2, X3 of CONM2 eid``; ``K of CELAS1|CELAS2 eid``; ``K1..K6 of CBUSH eid``. K and M are
 affine sums of constant matrices with CasADi coefficients of these names (products such as
 E A and m X1 X2 included), so ModeMap derivatives and every UQ route work.
@@ -36,8 +45,10 @@ from casflutter.case import NASTRAN_PARAMETER_FIELDS, parse_nastran_parameter
 from casflutter.errors import CaseError
 from casflutter.io.nastran import NastranSpec
 from casflutter.structure.base import AffineTerm, ParametricStructure
+from casflutter.structure.shell import SHEAR_CORRECTION, element_matrices
+from casflutter.structure.shell import Material as ShellMaterial
 
-__all__ = ["FrameModel", "PARAMETER_FIELDS", "parse_parameter", "beam_to_spec"]
+__all__ = ["FrameModel", "PARAMETER_FIELDS", "parse_parameter", "beam_to_spec", "plate_to_spec"]
 
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(4)
 _XI = 0.5 * (_GAUSS_X + 1.0)
@@ -122,6 +133,7 @@ class FrameModel:
     mass_matrix: str = "bdf"
     damping: float = 0.0
     n_modes: int = 6
+    drilling: float = 1.0
     source: str = "structure"
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -158,8 +170,13 @@ class FrameModel:
         """Every parameterisable value of the spec: name -> BDF value."""
         s, out = self.spec, {}
         for m in s.materials.values():
-            out.update({f"E of MAT1 {m.mid}": m.E, f"G of MAT1 {m.mid}": m.G,
-                        f"rho of MAT1 {m.mid}": m.rho})
+            if hasattr(m, "E1"):                                   # MAT8
+                out.update({f"E1 of MAT8 {m.mid}": m.E1, f"rho of MAT8 {m.mid}": m.rho})
+            else:
+                out.update({f"E of MAT1 {m.mid}": m.E, f"G of MAT1 {m.mid}": m.G,
+                            f"rho of MAT1 {m.mid}": m.rho})
+        for p in s.shell_properties.values():
+            out.update({f"T of PSHELL {p.pid}": p.t, f"nsm of PSHELL {p.pid}": p.nsm})
         for p in s.sections.values():
             out[f"nsm of {p.card} {p.pid}"] = p.nsm
             if p.card in ("PBAR", "PBEAM"):
@@ -187,6 +204,10 @@ class FrameModel:
                 self._fail(f"named_parameters[{name!r}]", str(exc))
             if name not in nominal:
                 self._fail(f"named_parameters[{name!r}]", "no such card in the BDF")
+            fld, card, ident = parse_parameter(name)
+            if card == "MAT1" and fld == "G" and ident in self._shell_mids():
+                self._fail(f"named_parameters[{name!r}]", f"MAT1 {ident} is used by shells, "
+                           f"whose moduli scale with E at a fixed Poisson ratio: name E")
             out[name] = float(nominal[name] if value is None else value)
         return out
 
@@ -196,7 +217,116 @@ class FrameModel:
             return p[name]
         return self._cache.setdefault("nominals", self._nominals())[name]
 
+    def _shell_mids(self) -> set:
+        return {m for p in self.spec.shell_properties.values()
+                for m in (p.mid1, p.mid2, p.mid3) if m}
+
+    def _material_scale(self, p, mid):
+        """E (MAT1) or E1 (MAT8) of material ``mid``: the named parameter or the float."""
+        m = self.spec.materials[mid]
+        if hasattr(m, "E1"):
+            return self._value(p, f"E1 of MAT8 {mid}")
+        return self._value(p, f"E of MAT1 {mid}")
+
+    def _shell_material(self, mid, theta) -> ShellMaterial:
+        m = self.spec.materials[mid]
+        try:
+            if hasattr(m, "E1"):
+                return ShellMaterial(E1=m.E1, nu12=m.nu12, density=m.rho, E2=m.E2, G12=m.G12,
+                                     G13=m.G1Z, G23=m.G2Z, angle_deg=theta)
+            return ShellMaterial.isotropic(m.E, m.poisson, m.rho)
+        except ValueError as exc:
+            self._fail("bdf", f"material {mid}: {exc}")
+
     # -- assembly -----------------------------------------------------------------------
+    def _shell_frames(self):
+        """Local axes R (e, 3, 3) (rows x, y, z in basic), in-plane coordinates (e, 4, 2)
+        and grid rows (e, 4) of every shell (a triangle repeats its third grid)."""
+        s = self.spec
+        rows = np.array([[self._row(g) for g in (e.grids if len(e.grids) == 4 else
+                                                 e.grids + e.grids[2:3])] for e in s.shells])
+        P = s.xyz[rows]                                            # (e, 4, 3)
+        d13, d24 = P[:, 2] - P[:, 0], P[:, 3] - P[:, 1]
+        normal = np.cross(d13, d24)
+        area2 = np.linalg.norm(normal, axis=1)
+        if np.any(area2 <= 0):
+            bad = s.shells[int(np.argmin(area2))]
+            self._fail("bdf", f"{bad.card} {bad.eid}: degenerate element (zero area)")
+        normal /= area2[:, None]
+        unit = lambda a: a / np.linalg.norm(a, axis=1)[:, None]
+        is_quad = np.array([len(e.grids) == 4 for e in s.shells])
+        x_quad = unit(d13) - unit(d24)                             # bisects the diagonals
+        x_tria = P[:, 1] - P[:, 0]
+        x = np.where(is_quad[:, None], x_quad, x_tria)
+        x = unit(x - np.einsum("ei,ei->e", x, normal)[:, None] * normal)
+        R = np.stack([x, np.cross(normal, x), normal], axis=1)
+        local = np.einsum("eai,eki->eka", R, P - P.mean(axis=1, keepdims=True))
+        size = np.sqrt(0.5 * area2)
+        warp = np.abs(local[:, :, 2]).max(axis=1) / size
+        if np.any(warp > 1e-3):
+            bad = s.shells[int(np.argmax(warp))]
+            self._fail("bdf", f"{bad.card} {bad.eid}: warped by {warp.max():.2g} of its "
+                              f"size (flat shells only; at most 1e-3)")
+        return R, local[:, :, :2], rows
+
+    def _shell_terms(self, n_full):
+        """(stiffness, mass, kinds) AffineTerm lists of the shells, one set per PSHELL
+        (and THETA where a MAT8 makes the matrices depend on it)."""
+        s = self.spec
+        if not s.shells:
+            return [], [], []
+        R, X, rows = self._shell_frames()
+        lam = np.zeros((len(s.shells), 24, 24))
+        for k in range(8):
+            lam[:, 3 * k:3 * k + 3, 3 * k:3 * k + 3] = R
+        dofs = (6 * rows[:, :, None] + np.arange(6)).reshape(-1, 24)
+
+        def assemble(sel, ke):
+            g = np.einsum("eji,ejk,ekl->eil", lam[sel], ke, lam[sel])
+            d = dofs[sel]
+            r = np.broadcast_to(d[:, :, None], g.shape).ravel()
+            c = np.broadcast_to(d[:, None, :], g.shape).ravel()
+            return sp.csr_matrix((g.ravel(), (r, c)), shape=(n_full, n_full))
+
+        pids = np.array([e.pid for e in s.shells])
+        thetas = np.array([e.theta for e in s.shells])
+        stiff, mass, kinds, wt = [], [], [], s.wtmass
+        for pid in np.unique(pids):
+            prop = s.shell_properties[int(pid)]
+            mid3 = prop.mid3 or prop.mid2
+            ortho = any(hasattr(s.materials[m], "E1") for m in (prop.mid1, prop.mid2, mid3))
+            for theta in (np.unique(thetas[pids == pid]) if ortho else [None]):
+                sel = (pids == pid) if theta is None else (pids == pid) & (thetas == theta)
+                ang = 0.0 if theta is None else float(theta)
+                parts = {}
+                for role, mid in (("membrane", prop.mid1), ("bending", prop.mid2),
+                                  ("shear", mid3)):
+                    parts[role] = element_matrices(X[sel], self._shell_material(mid, ang),
+                                                   drilling=self.drilling, split=True)
+                T = lambda p, pid=int(pid): self._value(p, f"T of PSHELL {pid}")
+                E = lambda mid: (lambda p, mid=mid: self._material_scale(p, mid))
+                E1, E2, E3 = E(prop.mid1), E(prop.mid2), E(mid3)
+                rho = lambda p, mid=prop.mid1: self._value(
+                    p, f"{'rho of MAT8' if hasattr(s.materials[mid], 'E1') else 'rho of MAT1'}"
+                       f" {mid}")
+                nsm = lambda p, pid=int(pid): self._value(p, f"nsm of PSHELL {pid}")
+                b12, ts = prop.bending_ratio, prop.shear_ratio / SHEAR_CORRECTION
+                stiff += [
+                    AffineTerm(lambda p, E2=E2, T=T: E2(p) * T(p) ** 3 / 12.0 * b12,
+                               assemble(sel, parts["bending"]["bend"])),
+                    AffineTerm(lambda p, E1=E1, T=T: E1(p) * T(p),
+                               assemble(sel, parts["membrane"]["in_plane"]
+                                        + parts["membrane"]["drill"])),
+                    AffineTerm(lambda p, E3=E3, T=T: E3(p) * T(p) * ts,
+                               assemble(sel, parts["shear"]["shear"]))]
+                kinds += ["plate bending", "plate membrane", "plate shear"]
+                mass += [
+                    AffineTerm(lambda p, rho=rho, T=T, nsm=nsm: wt * (rho(p) * T(p) + nsm(p)),
+                               assemble(sel, parts["membrane"]["mass_t"])),
+                    AffineTerm(lambda p, rho=rho, T=T: wt * rho(p) * T(p) ** 3 / 12.0,
+                               assemble(sel, parts["membrane"]["mass_r"]))]
+        return stiff, mass, kinds
+
     def _bar_terms(self, n_full):
         """(stiffness, mass, kinds) AffineTerm lists of every bar property group."""
         s = self.spec
@@ -480,17 +610,16 @@ class FrameModel:
         """The parameter-affine K(theta), M(theta) on the free DOFs (cached)."""
         if "structure" in self._cache:
             return self._cache["structure"]
-        if self.spec.shells:
-            first = self.spec.shells[0]
-            self._fail("bdf", f"{first.card} elements are not supported yet "
-                              f"({len(self.spec.shells)} shells, e.g. {first.card} {first.eid})")
         parameters = self.parameters()
         n_full = 6 * len(self.spec.grids)
         ks, ms, kinds = self._bar_terms(n_full)
+        ksh, msh, kinds_sh = self._shell_terms(n_full)
         kp, mp, kinds_p = self._point_terms(n_full)
-        stiffness, mass = ks + kp, ms + mp
+        stiffness, mass = ks + ksh + kp, ms + msh + mp
+        kinds = kinds + kinds_sh
         if not stiffness:
-            self._fail("bdf", "no stiffness elements (CBAR, CBEAM, CELAS, CBUSH)")
+            self._fail("bdf", "no stiffness elements (CBAR, CBEAM, CQUAD4, CTRIA3, CELAS, "
+                              "CBUSH)")
         pattern = sum(abs(t.matrix) for t in stiffness)
         P, free = self._reduction(n_full, pattern)
         if P.shape[1] == 0:
@@ -665,3 +794,78 @@ def beam_to_spec(beam) -> NastranSpec:
                        materials={1: Material(1, E, G, 0.0)}, masses=masses,
                        springs=tuple(springs), spc=spc, coupled_mass=True,
                        title="casflutter beam")
+
+
+def plate_to_spec(plate) -> NastranSpec:
+    """The :class:`~casflutter.structure.plate.PlateModel` as an equivalent NASTRAN spec.
+
+    Grids 1..n at the plate nodes (z = 0) then the extra points; per region r (0-based) a
+    PSHELL r+1 with MID1 = MID2 = MID3 = r+1 (MAT1 when isotropic, else MAT8 with the
+    element THETA = the material angle less the element x axis angle), 12I/T^3 = 1,
+    TS/T = 5/6; CQUAD4 per quad, CTRIA3 per collapsed quad; lumped masses as CONM2,
+    rigid links as RBE2 123456, springs as one CELAS2 per component, clamped nodes and the
+    centre-plane conditions as SPC1. Read back it gives the plate's K and M to the 10
+    written digits (drilling penalty 1 G12: NASTRAN has no field for another one).
+    """
+    from casflutter.io.nastran import Conm2, Mat8, Material, Rbe2, Shell, ShellProperty, Spring
+    from casflutter.structure.plate import SYMMETRY_CONDITIONS
+    from casflutter.structure.shell import SHEAR_CORRECTION
+
+    if plate.drilling != 1.0:
+        raise CaseError(f"structure.drilling: {plate.drilling:g} cannot be written to a BDF "
+                        f"(the reader uses 1 G12)")
+    xyz = plate.node_xyz()
+    grids = np.arange(1, len(xyz) + 1)
+    gid = lambda at: int(grids[plate.node_of(at)])
+    materials, props = {}, {}
+    for k, r in enumerate(plate.regions):
+        m = r.material
+        iso = (m.E2 == m.E1 and np.allclose([m.G12, m.G13, m.G23],
+                                            m.E1 / (2 * (1 + m.nu12)), rtol=1e-14))
+        materials[k + 1] = (Material(k + 1, m.E1, m.E1 / (2 * (1 + m.nu12)), m.density,
+                                     nu=m.nu12) if iso else
+                            Mat8(k + 1, m.E1, m.E2, m.nu12, m.G12, m.G13, m.G23, m.density))
+        props[k + 1] = ShellProperty(k + 1, k + 1, k + 1, k + 1, t=r.thickness,
+                                     bending_ratio=1.0, shear_ratio=SHEAR_CORRECTION)
+    el = plate.mesh.elements
+    P = plate.mesh.nodes[el]                                  # (e, 4, 2)
+    tri = el[:, 2] == el[:, 3]
+    unit = lambda a: a / np.linalg.norm(a, axis=1)[:, None]
+    x_axis = np.where(tri[:, None], P[:, 1] - P[:, 0],
+                      unit(P[:, 2] - P[:, 0]) - unit(P[:, 3] - P[:, 1]))
+    element_angle = np.degrees(np.arctan2(x_axis[:, 1], x_axis[:, 0]))
+    shells = []
+    for e in range(len(el)):
+        reg = int(plate.mesh.region[e])
+        theta = 0.0 if isinstance(materials[reg + 1], Material) else \
+            plate.regions[reg].material.angle_deg - float(element_angle[e])
+        nodes = tuple(int(grids[n]) for n in (el[e, :3] if tri[e] else el[e]))
+        shells.append(Shell(e + 1, "CTRIA3" if tri[e] else "CQUAD4", reg + 1, nodes, theta))
+    masses = tuple(Conm2(eid=1001 + i, grid=gid(m.at), mass=m.mass, offset=tuple(m.offset),
+                         # CONM2 I21, I31, I32 are minus the tensor's products
+                         inertia=tuple(np.asarray(m.inertia, float)[[0, 1, 1, 2, 2, 2],
+                                                                    [0, 0, 1, 0, 1, 2]]
+                                       * [1, -1, 1, -1, -1, 1]))
+                   for i, m in enumerate(plate.masses))
+    rbe2 = tuple(Rbe2(eid=3001 + i, gn=gid(k.independent), cm="123456",
+                      gm=tuple(gid(d) for d in k.dependents)) for i, k in enumerate(plate.links))
+    springs = []
+    for s in plate.springs:
+        for c, k in enumerate(s.stiffness):
+            if k:
+                springs.append(Spring(eid=2001 + len(springs), card="CELAS2", k=float(k),
+                                      g1=gid(s.a), c1=c + 1,
+                                      g2=0 if s.b is None else gid(s.b),
+                                      c2=0 if s.b is None else c + 1))
+    spc = {}
+    for node in plate.clamped:
+        spc[int(grids[node])] = "123456"
+    plane = np.flatnonzero(np.abs(plate.mesh.nodes[:, 1]) <= 1e-9 * max(
+        1.0, float(np.ptp(plate.mesh.nodes[:, 1]))))
+    comps = "".join(str(c + 1) for c in SYMMETRY_CONDITIONS[plate.symmetry])
+    for node in plane if comps else ():
+        g = int(grids[node])
+        spc[g] = "".join(sorted(set(spc.get(g, "")) | set(comps)))
+    return NastranSpec(grids=grids, xyz=xyz, materials=materials, masses=masses,
+                       springs=tuple(springs), rbe2=rbe2, spc=spc, shells=tuple(shells),
+                       shell_properties=props, title="casflutter plate")

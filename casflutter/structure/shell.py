@@ -131,12 +131,15 @@ def _covariant_shear(X, xi, eta):
     return rows
 
 
-def element_matrices(X, material: Material, *, drilling: float = 1.0):
+def element_matrices(X, material: Material, *, drilling: float = 1.0, split: bool = False):
     """Normalised element matrices of flat shells with nodes X (ne, 4, 2) (m).
 
     Returns a dict of (ne, 24, 24) arrays: ``bend`` (times E t^3/12), ``membrane`` (times
     E t; includes transverse shear and the drilling penalty), ``mass_t`` (times rho t) and
     ``mass_r`` (times rho t^3/12). Element DOFs are node-major: 6 k + (u, v, w, tx, ty, tz).
+    ``split``: also the three parts of ``membrane`` (each times E t): ``in_plane``,
+    ``shear`` (transverse, with the 5/6 correction) and ``drill`` (NASTRAN's PSHELL gives
+    membrane, bending and shear their own materials, MID1/MID2/MID3).
     """
     X = np.asarray(X, float)
     ne = X.shape[0]
@@ -147,7 +150,8 @@ def element_matrices(X, material: Material, *, drilling: float = 1.0):
     # covariant shear at the four tying points (A: eta=-1, C: eta=+1, D: xi=-1, B: xi=+1)
     tie_A, tie_C = _covariant_shear(X, 0.0, -1.0), _covariant_shear(X, 0.0, 1.0)
     tie_D, tie_B = _covariant_shear(X, -1.0, 0.0), _covariant_shear(X, 1.0, 0.0)
-    out = {key: np.zeros((ne, 24, 24)) for key in ("bend", "membrane", "mass_t", "mass_r")}
+    out = {key: np.zeros((ne, 24, 24))
+           for key in ("bend", "in_plane", "shear", "drill", "mass_t", "mass_r")}
     for xi, eta in _GAUSS:
         N, dN = shape_functions(xi, eta)
         N, dN = N[0], dN[0]
@@ -178,9 +182,9 @@ def element_matrices(X, material: Material, *, drilling: float = 1.0):
                           0.5 * (1 - xi) * tie_D[:, 1] + 0.5 * (1 + xi) * tie_B[:, 1]], 1)
         Bs = np.einsum("eab,ebj->eaj", inv, e_cov)          # Cartesian (g_xz, g_yz)
         out["bend"] += np.einsum("e,eai,ab,ebj->eij", det, Bb, Q, Bb)
-        out["membrane"] += (np.einsum("e,eai,ab,ebj->eij", det, Bm, Q, Bm)
-                            + np.einsum("e,eai,ab,ebj->eij", det, Bs, Gs, Bs)
-                            + gamma * np.einsum("e,ei,ej->eij", det, Bd, Bd))
+        out["in_plane"] += np.einsum("e,eai,ab,ebj->eij", det, Bm, Q, Bm)
+        out["shear"] += np.einsum("e,eai,ab,ebj->eij", det, Bs, Gs, Bs)
+        out["drill"] += gamma * np.einsum("e,ei,ej->eij", det, Bd, Bd)
         Nt = np.zeros((3, 24))
         Nr = np.zeros((3, 24))
         for c in range(3):
@@ -190,4 +194,8 @@ def element_matrices(X, material: Material, *, drilling: float = 1.0):
         # theta_z has no physical inertia in a plate; it gets the same rotary inertia as
         # theta_x, theta_y so that M stays positive definite (its modes lie far above)
         out["mass_r"] += det[:, None, None] * (Nr.T @ Nr)[None]
+    out["membrane"] = out["in_plane"] + out["shear"] + out["drill"]
+    if not split:
+        for key in ("in_plane", "shear", "drill"):
+            del out[key]
     return out
