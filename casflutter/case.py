@@ -1243,7 +1243,10 @@ class ModalSpec(_ImportedSpec):
 
     model: ClassVar[str] = "modal"
 
-    file: Path = declare("path", desc=".csv, .npz or .op2 (formats in docs/modal_data.md)")
+    file: Path = declare("path", desc=".csv, .npz, .op2 or .pch (formats in docs/modal_data.md)")
+    geometry: Path | None = declare("path", default=None,
+                                    desc="BDF with the GRIDs of a .pch file (a punch has no "
+                                         "geometry; read by pyNastran)")
     modes: int = declare("int", default=6, ge=1, le=100,
                          desc="retained modes, the lowest (<= the modes in the file)")
     damping: float = declare("float", default=0.0, ge=0, le=1, units="-",

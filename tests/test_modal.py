@@ -139,3 +139,82 @@ def test_op2_modes_are_nastrans():
                        np.sort(data.frequency_hz), rtol=1e-13)
     # the OP2 shapes: mode 5 is the torsion mode, tip R1 = 1 (MAX normalisation)
     assert np.argmax(np.abs(data.shapes[4, 10])) == 3
+
+
+# -- punch (.pch) eigenvectors ------------------------------------------------------------
+
+def test_punch_parser_reads_nastrans_punch_as_its_op2():
+    """pyNastran's models/fsi: MSC Nastran punched 10 complex eigenvectors (REAL-IMAGINARY,
+    9 grids, 27 scalar points skipped) and wrote the same run's OP2: our parser's vectors
+    equal the OP2's to the punch's 7 digits, the eigenvalues to its 8 (1e-7)."""
+    from casflutter.io.nastran import read_punch
+
+    modes, value, grids, shapes = read_punch(DATA / "fsi.pch")
+    assert modes.tolist() == list(range(1, 11)) and grids.tolist() == list(range(1, 10))
+    assert shapes.shape == (10, 9, 6) and np.iscomplexobj(shapes)
+    assert value[1] == pytest.approx(245.78596j)
+    pytest.importorskip("pyNastran")
+    from pyNastran.op2.op2 import read_op2
+
+    op2 = read_op2(str(DATA / "fsi.op2"), debug=None, build_dataframe=False)
+    vec = op2.eigenvectors[1]
+    keep = vec.node_gridtype[:, 1] == 1
+    assert vec.node_gridtype[keep, 0].tolist() == grids.tolist()
+    assert np.abs(np.asarray(vec.data)[:, keep, :] - shapes).max() <= 5e-7 * np.abs(shapes).max()
+    assert np.allclose(value.imag, vec.eigis, rtol=1e-7, atol=0)   # 8 printed digits
+
+
+def test_punch_round_trip_and_route_1_flutter(tmp_path, goland):
+    """The Goland modes punched (write_punch_modes, 7 digits) with the grids of the beam's
+    BDF as geometry: the parser gives the shapes back to 5e-7 of their size; the case
+    read from the .pch flutters where the CSV modal case does (route 1)."""
+    from casflutter.api import export_bdf
+    from casflutter.io.nastran import read_punch, write_punch_modes
+
+    data = modal_data(goland)
+    grids = np.arange(1, data.points.shape[0] + 1)
+    pch = write_punch_modes(tmp_path / "goland.pch", data.frequency_hz, grids, data.shapes)
+    modes, value, back_grids, shapes = read_punch(pch)
+    assert back_grids.tolist() == grids.tolist()
+    assert np.abs(shapes - data.shapes).max() <= 5e-7 * np.abs(data.shapes).max()
+    assert np.allclose(np.sqrt(value) / (2 * np.pi), data.frequency_hz, rtol=1e-7)
+    with pytest.raises(CaseError, match="a punch file has no geometry"):
+        read_modal(pch)
+    pytest.importorskip("pyNastran")
+    bdf = export_bdf(goland, tmp_path / "goland.bdf")
+    case = parse_case({"name": "pch", "structure": {
+        "model": "modal", "file": str(pch), "geometry": str(bdf), "modes": 6,
+        "chord": 1.8288, "reference_axis": 0.33, "semispan": 6.096},
+        "aero": {"model": "strip", "strips": 20, "lift_slope": 6.283185307,
+                 "compressibility": "none", "wagner": "jones"},
+        "flight": {"speed": 100.0, "density": 1.225}})
+    model = build_model(case)
+    values = np.linspace(130.0, 145.0, 4)
+    (point,) = flutter_case(model, track_case(model, values=values, parameter="speed"))
+    (ref,) = flutter_case(build_model(ROOT / "cases" / "goland_modal.yaml"),
+                          track_case(build_model(ROOT / "cases" / "goland_modal.yaml"),
+                                     values=values, parameter="speed"))
+    assert point.speed == pytest.approx(ref.speed, rel=1e-5)
+
+
+def test_punch_refusals(tmp_path):
+    from casflutter.io.nastran import read_punch, read_punch_modes
+
+    bad = tmp_path / "bad.pch"
+    bad.write_text("$EIGENVECTOR\n$MAGNITUDE-PHASE OUTPUT\n$EIGENVALUE = ( 0.0, 1.0) MODE = 1\n"
+                   "         1       G      1.0E+00 2.0 3.0\n-CONT- 1.0 2.0 3.0\n"
+                   "-CONT- 1.0 2.0 3.0\n-CONT- 1.0 2.0 3.0\n")
+    with pytest.raises(CaseError, match="MAGNITUDE-PHASE OUTPUT is not supported"):
+        read_punch(bad)
+    bad.write_text("$EIGENVECTOR\n$REAL OUTPUT\n$EIGENVALUE = 1.0 MODE = 1\n"
+                   "         1       G      x 2.0 3.0\n")
+    with pytest.raises(CaseError, match=r"line 4: cannot read"):
+        read_punch(bad)
+    bad.write_text("$DISPLACEMENTS\n$REAL OUTPUT\n         1       G  1.0 2.0 3.0\n")
+    with pytest.raises(CaseError, match="has no \\$EIGENVECTOR blocks"):
+        read_punch(bad)
+    with pytest.raises(CaseError, match="complex modes with damping"):
+        damped = tmp_path / "damped.pch"
+        damped.write_text((DATA / "fsi.pch").read_text().replace(
+            "(  0.0000000E+00,  2.4578596E+02)", "( -1.0000000E+00,  2.4578596E+02)"))
+        read_punch_modes(damped, DATA / "missing.bdf")

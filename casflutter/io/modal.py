@@ -11,6 +11,8 @@ Formats (docs/modal_data.md):
   (optional; missing ones are 0, a missing generalised mass is 1). Every mode lists the
   same points in the same order; ``frequency_hz`` and ``generalised_mass`` repeat per row.
 - **OP2** through pyNastran (:func:`casflutter.io.nastran.read_op2_modes`).
+- **Punch** (.pch, SORT1 eigenvector blocks, :func:`casflutter.io.nastran.read_punch_modes`)
+  with the grid positions from a BDF (``geometry``; pyNastran); generalised masses 1.
 """
 
 from __future__ import annotations
@@ -118,8 +120,9 @@ def _read_csv(path) -> ModalData:
         _fail(path, str(exc))
 
 
-def read_modal(path) -> ModalData:
-    """Read a .npz, .csv or .op2 modal data file (format from the suffix)."""
+def read_modal(path, *, geometry=None) -> ModalData:
+    """Read a .npz, .csv, .op2 or .pch modal data file (format from the suffix);
+    ``geometry`` is the BDF with the GRIDs of a punch file (required for .pch)."""
     path = Path(path)
     if not path.is_file():
         _fail(path, "no such file")
@@ -136,7 +139,17 @@ def read_modal(path) -> ModalData:
             return ModalData(freq, mass, points, shapes)
         except CaseError as exc:
             _fail(path, str(exc))
-    _fail(path, f"unknown modal data format {suffix!r} (.npz, .csv, .op2)")
+    if suffix == ".pch":
+        if geometry is None:
+            _fail(path, "a punch file has no geometry: give the BDF with its GRIDs as "
+                        "structure.geometry")
+        from casflutter.io.nastran import read_punch_modes
+        freq, mass, points, shapes = read_punch_modes(path, geometry)
+        try:
+            return ModalData(freq, mass, points, shapes)
+        except CaseError as exc:
+            _fail(path, str(exc))
+    _fail(path, f"unknown modal data format {suffix!r} (.npz, .csv, .op2, .pch)")
 
 
 def write_npz(path, data: ModalData) -> Path:

@@ -8,7 +8,10 @@ PBARL/PBEAML (shapes ROD, TUBE, BAR, BOX), MAT1, MAT8, CONM2, CELAS1/CELAS2 (PEL
 membrane, MID2 bending, MID3 transverse shear, T, 12I/T^3, TS/T, NSM; element THETA) and
 the PARAMs COUPMASS and WTMASS. :func:`write_bdf` writes such a
 spec as large-field bulk data (10 significant digits), without pyNastran.
-:func:`read_op2_modes` reads real eigenvectors from an OP2 file (pyNastran).
+:func:`read_op2_modes` reads real eigenvectors from an OP2 file (pyNastran);
+:func:`read_punch_modes` reads eigenvectors from a SORT1 punch (.pch) file with our own
+parser (pyNastran 1.4 reads punch *bulk data* but has no reader for punched *results*),
+taking the grid positions from a BDF (pyNastran); :func:`write_punch_modes` writes one.
 
 Cards or options the assembly cannot represent (bar offsets, pin flags, tapered beams,
 displacement coordinate systems, non-zero enforced SPC values, ...) are refused here with a
@@ -17,6 +20,7 @@ one-line CaseError naming the card, never silently dropped.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from math import pi
 from pathlib import Path
@@ -27,6 +31,7 @@ from casflutter.errors import CaseError
 
 __all__ = ["Section", "Material", "Mat8", "ShellProperty", "Bar", "Conm2", "Spring", "Bush", "Rbe2", "Shell",
            "NastranSpec", "section_properties", "read_bdf", "write_bdf", "read_op2_modes",
+           "read_punch", "read_punch_modes", "write_punch_modes", "read_grid_positions",
            "PBARL_SHAPES"]
 
 #: PBARL/PBEAML shapes with section formulas here (DIMi as in the NASTRAN manuals)
@@ -554,6 +559,165 @@ def read_op2_modes(path):
         freq = np.asarray(table.cycles, dtype=float)[:m]
         mass = np.asarray(table.generalized_mass, dtype=float)[:m]
     return freq, mass, points, shapes
+
+
+# -- punch (.pch) eigenvectors ------------------------------------------------------------
+
+_PUNCH_EIGENVALUE = re.compile(
+    r"^\$EIGENVALUE\s*=\s*(?:\(\s*(?P<re>\S+?)\s*,\s*(?P<im>\S+?)\s*\)|(?P<real>\S+))"
+    r"\s+MODE\s*=\s*(?P<mode>\d+)")
+
+
+def read_punch(path):
+    """The eigenvector blocks of a SORT1 punch file, as written by NASTRAN.
+
+    Each block: ``$EIGENVECTOR``, ``$REAL OUTPUT`` or ``$REAL-IMAGINARY OUTPUT``,
+    ``$EIGENVALUE = lambda MODE = n`` (real: lambda = omega^2; complex: (a, omega)), then
+    per grid ``ID G T1 T2 T3`` with ``-CONT-`` lines R1 R2 R3 (and, complex, the imaginary
+    T and R lines); scalar points (``S``) and other result blocks are skipped. Columns
+    73-80 (the line counter) are ignored. Returns ``(modes (m,), eigenvalues (m,) complex
+    for complex blocks else real, grids (p,), shapes (m, p, 6) complex or real)``.
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text(errors="replace").splitlines()
+    except OSError as exc:
+        raise CaseError(f"{path}: cannot read: {exc}") from None
+    blocks, name, kind, current, record = [], None, None, None, None
+
+    def close_record():
+        if record is not None and current is not None and record[1] == "G":
+            current["rows"].append((record[0], record[2]))
+
+    for number, raw in enumerate(lines, 1):
+        line = raw[:72].rstrip()
+        if not line.strip():
+            continue
+        if line.startswith("$"):
+            close_record()
+            record = None
+            text = line[1:].strip()
+            m = _PUNCH_EIGENVALUE.match(line)
+            if m:
+                if name != "EIGENVECTOR":
+                    current = None
+                    continue
+                if m.group("real") is not None:
+                    value = float(m.group("real"))
+                else:
+                    value = complex(float(m.group("re")), float(m.group("im")))
+                current = {"mode": int(m.group("mode")), "value": value, "kind": kind,
+                           "rows": []}
+                blocks.append(current)
+            elif text.endswith("OUTPUT"):
+                kind = text
+            elif "=" not in text:
+                name, current = text.split()[0] if text else "", None
+            continue
+        if current is None:
+            continue
+        parts = line.split()
+        try:
+            if parts[0] == "-CONT-":
+                if record is None:
+                    raise ValueError("-CONT- without a grid line")
+                record[2].extend(float(x) for x in parts[1:])
+            else:
+                close_record()
+                record = (int(parts[0]), parts[1], [float(x) for x in parts[2:]])
+        except (ValueError, IndexError):
+            raise CaseError(f"{path}: line {number}: cannot read {line.strip()[:40]!r} as "
+                            f"a punch eigenvector line") from None
+    close_record()
+    if not blocks:
+        raise CaseError(f"{path}: has no $EIGENVECTOR blocks (punch eigenvectors: "
+                        f"SOL 103 with DISP(PUNCH))")
+    kinds = {b["kind"] for b in blocks}
+    if kinds - {"REAL OUTPUT", "REAL-IMAGINARY OUTPUT"}:
+        raise CaseError(f"{path}: {sorted(kinds - {'REAL OUTPUT', 'REAL-IMAGINARY OUTPUT'})[0]}"
+                        f" is not supported (REAL or REAL-IMAGINARY output)")
+    complex_ = kinds == {"REAL-IMAGINARY OUTPUT"}
+    if len(kinds) > 1:
+        raise CaseError(f"{path}: mixes real and complex eigenvector blocks")
+    width = 12 if complex_ else 6
+    grids = [g for g, _ in blocks[0]["rows"]]
+    shapes = []
+    for b in blocks:
+        if [g for g, _ in b["rows"]] != grids:
+            raise CaseError(f"{path}: mode {b['mode']} lists other grids than mode "
+                            f"{blocks[0]['mode']}")
+        if any(len(v) != width for _, v in b["rows"]):
+            raise CaseError(f"{path}: mode {b['mode']}: a grid has not {width} values")
+        a = np.array([v for _, v in b["rows"]], float).reshape(len(grids), width)
+        shapes.append(a[:, :6] + 1j * a[:, 6:] if complex_ else a)
+    return (np.array([b["mode"] for b in blocks]), np.array([b["value"] for b in blocks]),
+            np.array(grids, int), np.array(shapes))
+
+
+def read_grid_positions(path, grids) -> np.ndarray:
+    """(p, 3) basic positions of ``grids`` from the GRID cards of a BDF (pyNastran)."""
+    read, _ = _pynastran("reading grid positions from a BDF")
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"{path}: no such BDF file")
+    try:
+        model = read(str(path), xref=True, debug=None)
+    except Exception as exc:  # pyNastran raises many kinds; report one line
+        raise CaseError(f"{path}: pyNastran could not read it: "
+                        f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}") from None
+    missing = [int(g) for g in grids if int(g) not in model.nodes]
+    if missing:
+        raise CaseError(f"{path}: has no GRID for {missing[:5]}")
+    for g in grids:
+        if model.nodes[int(g)].cd not in (0, None):
+            _refuse("GRID", int(g), "displacement coordinate system CD is not basic: the "
+                                    "punched components are not in basic axes")
+    return np.array([model.nodes[int(g)].get_position() for g in grids], float)
+
+
+def read_punch_modes(path, geometry):
+    """Normal modes of a punch file with grid positions from the BDF ``geometry``:
+    ``(frequency_hz (m,), generalised_mass (m,), points (p, 3), shapes (m, p, 6))``.
+
+    Real blocks: f = sqrt(lambda)/(2 pi). Complex blocks are accepted when they are normal
+    modes (real part of the eigenvalue and imaginary part of the vector below 1e-6 of the
+    magnitudes): f = omega/(2 pi). The punch carries no generalised masses: 1 is assumed
+    (EIGRL/EIGR NORM=MASS, NASTRAN's default); give CSV/NPZ data otherwise.
+    """
+    modes, value, grids, shapes = read_punch(path)
+    if np.iscomplexobj(shapes):
+        scale = np.abs(shapes).max(axis=(1, 2), keepdims=True)
+        if np.any(np.abs(shapes.imag) > 1e-6 * np.maximum(scale, 1e-300)) or \
+                np.any(np.abs(value.real) > 1e-6 * np.abs(value)):
+            raise CaseError(f"{path}: complex modes with damping or phase (not normal modes)")
+        freq, shapes = np.abs(value.imag) / (2 * pi), shapes.real
+    else:
+        if np.any(value < 0):
+            raise CaseError(f"{path}: negative eigenvalue {value.min():g} (mode "
+                            f"{int(modes[np.argmin(value)])})")
+        freq = np.sqrt(value) / (2 * pi)
+    return freq, np.ones_like(freq), read_grid_positions(geometry, grids), shapes
+
+
+def write_punch_modes(path, frequency_hz, grids, shapes, *, title="casflutter") -> Path:
+    """Write real modes as SORT1 punch eigenvector blocks (REAL OUTPUT, lambda = omega^2),
+    the layout NASTRAN punches for SOL 103 DISP(PUNCH); shapes (m, p, 6) at grids (p,)."""
+    out = []
+
+    def put(text):
+        out.append(f"{text:<72s}{len(out) + 1:8d}")
+
+    for k, (f, shape) in enumerate(zip(frequency_hz, shapes)):
+        for text in (f"$TITLE   = {title[:60]}", "$SUBTITLE=", "$LABEL   =", "$EIGENVECTOR",
+                     "$REAL OUTPUT", f"$SUBCASE ID = {1:11d}",
+                     f"$EIGENVALUE = {(2 * pi * f) ** 2:14.7E}  MODE = {k + 1:5d}"):
+            put(text)
+        for g, row in zip(grids, shape):
+            put(f"{int(g):10d}       G{row[0]:18.6E}{row[1]:18.6E}{row[2]:18.6E}")
+            put(f"-CONT-{'':12s}{row[3]:18.6E}{row[4]:18.6E}{row[5]:18.6E}")
+    path = Path(path)
+    path.write_text("\n".join(out) + "\n")
+    return path
 
 
 # ---------------------------------------------------------------------------------------

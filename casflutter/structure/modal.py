@@ -66,7 +66,7 @@ class ModalModel:
     @classmethod
     def from_spec(cls, spec) -> "ModalModel":
         """Build from the case section (``casflutter.case.ModalSpec``); reads the file."""
-        data = read_modal(spec.file)
+        data = read_modal(spec.file, geometry=spec.geometry)
         if spec.modes > data.frequency_hz.size:
             raise CaseError(f"structure.modes: must be <= the {data.frequency_hz.size} modes "
                             f"in {spec.file}, got {spec.modes}")
