@@ -202,6 +202,8 @@ class Model:
     aero: object
     system: CoupledSystem
     flight: object
+    #: the steady aerodynamic state the operators were linearised about
+    steady: object = None
 
     @property
     def structure(self):
@@ -263,7 +265,7 @@ def build_model(case: Case | str) -> Model:
         backend = "krylov"
     system = CoupledSystem(operators, structural.transfer(operators.interface), backend=backend)
     return Model(case=case, structural=structural, basis=basis, aero=aero, system=system,
-                 flight=flight)
+                 flight=flight, steady=steady)
 
 
 def steady_case(case: Case | str):
@@ -484,9 +486,10 @@ def _wingbox_surface(model: Model, chordwise: int):
 
 
 def export_vtk(model: Model, out, points_flutter=(), *, phases: int = 16) -> list:
-    """ParaView files: ``modes.vtu`` (every retained mode as a displacement field) and,
-    per flutter point, ``flutter_<k>.pvd`` with its mode over one period (phase series).
-    Returns the paths written."""
+    """ParaView files: ``modes.vtu`` (every retained mode as a displacement field),
+    per flutter point ``flutter_<k>.pvd`` with its mode over one period (phase series),
+    and for an Euler model ``flow.vtu`` (grid, steady fields, flutter fluid
+    perturbations: :func:`export_flow_vtk`). Returns the paths written."""
     from pathlib import Path
 
     from casflutter.io.vtk import write_phase_series, write_surface
@@ -503,7 +506,111 @@ def export_vtk(model: Model, out, points_flutter=(), *, phases: int = 16) -> lis
         u = u / np.max(np.abs(u))
         written.append(write_phase_series(out / f"flutter_{k + 1}", points, quads, lift(u),
                                           phases=phases, scale=0.1 * span))
+    if hasattr(model.aero, "fv") and model.steady is not None:
+        written.append(export_flow_vtk(model, out, points_flutter))
     return written
+
+
+def flow_grid(model: Model):
+    """The Euler model's grid as VTK cells: ``(points (n, 3), cells (c, 4) quads in 2D or
+    (c, 8) hexahedra in 3D)`` in the solver's units (chords in 2D, root chords in 3D),
+    row c of cells = fluid cell c of the state (CaseError for a model without a grid)."""
+    grid = getattr(model.aero, "grid", None)
+    if grid is None or not hasattr(model.aero, "fv"):
+        raise CaseError(f"aero: flow fields need an Euler model (aero.model euler or "
+                        f"euler3d), not {model.case.aero.model}")
+    if hasattr(grid, "x") and not hasattr(grid, "nodes"):        # 2D O-grid, i periodic
+        ni, nj = grid.ni, grid.nj
+        points = np.column_stack([grid.x.ravel(order="F"), grid.y.ravel(order="F"),
+                                  np.zeros(ni * nj)])
+        i, j = np.meshgrid(np.arange(ni), np.arange(nj - 1), indexing="ij")
+        i, j = i.ravel(order="F"), j.ravel(order="F")       # cell c = j ni + i
+        ip = (i + 1) % ni
+        node = lambda a, b: a + ni * b
+        cells = np.column_stack([node(i, j), node(ip, j), node(ip, j + 1), node(i, j + 1)])
+        return points, cells
+    shape = grid.nodes.shape[:-1]                                # 3D block, cells F order
+    points = grid.nodes.reshape(-1, 3, order="F")
+    cell_shape = tuple(n - 1 for n in shape)
+    i, j, k = (a.ravel(order="F") for a in np.meshgrid(*map(np.arange, cell_shape),
+                                                           indexing="ij"))
+    node = lambda a, b, c: a + shape[0] * (b + shape[1] * c)
+    cells = np.column_stack([node(i, j, k), node(i + 1, j, k), node(i + 1, j + 1, k),
+                             node(i, j + 1, k), node(i, j, k + 1), node(i + 1, j, k + 1),
+                             node(i + 1, j + 1, k + 1), node(i, j + 1, k + 1)])
+    # VTK wants the bottom face counter-clockwise seen from the top: a left-handed block
+    # (negative volume) takes its faces the other way round
+    flip = hexahedron_orientation(points, cells) < 0
+    cells[flip] = cells[flip][:, [0, 3, 2, 1, 4, 7, 6, 5]]
+    return points, cells
+
+
+def hexahedron_orientation(points, cells) -> np.ndarray:
+    """Sum over the 8 corners of the corner triple products of VTK hexahedra (c,): > 0
+    for right-handed cells (a corner on a collapsed edge contributes 0)."""
+    P = points[cells]                                            # (c, 8, 3)
+    k = np.arange(4)
+    out = np.zeros(len(cells))
+    for base, sign in ((0, 1.0), (4, -1.0)):       # bottom corners, top corners
+        c, nxt, prv = P[:, base + k], P[:, base + (k + 1) % 4], P[:, base + (k + 3) % 4]
+        other = P[:, (base + 4) % 8 + k]
+        out += sign * np.einsum("cki,cki->c", np.cross(nxt - c, prv - c), other - c)
+    return out
+
+
+def flow_fields(model: Model, points_flutter=()) -> dict:
+    """Cell fields of the steady flow (nondimensional as the solver: rho_inf = a_inf = 1):
+    ``rho``, ``velocity`` (c, 3), ``p``, ``Mach``, ``Cp`` = (p - p_inf)/(rho_inf |u_inf|^2/2);
+    and per flutter point k the fluid perturbation w_f = (sigma I - A_ff)^-1 (B0 + sigma B1)
+    x_if of its mode (sigma = i omega L/U, x_if scaled to a largest interface amplitude of
+    1): ``flutter_<k>_rho_re``/``_im`` and ``flutter_<k>_p_re``/``_im``."""
+    fv, steady = model.aero.fv, model.steady
+    gamma = float(getattr(fv, "gamma", 1.4))
+    mach = float(steady.mach)
+    w = np.asarray(steady.w0, float).reshape(fv.n_cells, -1)
+    dim = w.shape[1] - 2
+    rho, mom, energy = w[:, 0], w[:, 1:1 + dim], w[:, -1]
+    vel = mom / rho[:, None]
+    kinetic = 0.5 * np.einsum("ci,ci->c", vel, vel)
+    p = (gamma - 1.0) * (energy - rho * kinetic)
+    inf = np.asarray(fv.freestream_primitives(mach, model.aero.alpha_deg), float)
+    q_inf = 0.5 * inf[0] * float(np.sum(inf[1:1 + dim] ** 2))
+    fields = {"rho": rho, "velocity": np.pad(vel, ((0, 0), (0, 3 - dim))), "p": p,
+              "Mach": np.sqrt(2.0 * kinetic / (gamma * p / rho)),
+              "Cp": (p - inf[-1]) / q_inf}
+    if not points_flutter:
+        return fields
+    ops = model.system.operators
+    m = model.basis.n_modes
+    if getattr(ops, "fluid_mass", None) is not None:
+        raise CaseError("flutter fluid perturbation: operators with a fluid mass matrix "
+                        "are not supported")
+    for k, point in enumerate(points_flutter):
+        x_if = np.asarray(model.system.transfer @ (model.basis.phi @ point.eigenvector[:m]))
+        x_if = x_if / np.abs(x_if).max()
+        sigma = 1j * point.frequency * ops.ref_length / point.speed
+        X = model.system.resolvent.solver.solve(sigma, np.column_stack(
+            [ops.B0 @ x_if, ops.B1 @ x_if]))
+        dw = -(X[:, 0] + sigma * X[:, 1]).reshape(fv.n_cells, -1)
+        d_rho, d_mom, d_energy = dw[:, 0], dw[:, 1:1 + dim], dw[:, -1]
+        d_p = (gamma - 1.0) * (d_energy - np.einsum("ci,ci->c", vel, d_mom)
+                               + kinetic * d_rho)
+        for name, value in (("rho", d_rho), ("p", d_p)):
+            fields[f"flutter_{k + 1}_{name}_re"] = value.real
+            fields[f"flutter_{k + 1}_{name}_im"] = value.imag
+    return fields
+
+
+def export_flow_vtk(model: Model, out, points_flutter=()) -> Path:
+    """``flow.vtu``: the Euler grid (quads in 2D, hexahedra in 3D) with the steady cell
+    fields and the flutter points' fluid perturbations (:func:`flow_fields`)."""
+    from pathlib import Path
+
+    from casflutter.io.vtk import write_cells
+
+    points, cells = flow_grid(model)
+    return write_cells(Path(out) / "flow.vtu", points, cells,
+                       flow_fields(model, points_flutter))
 
 
 def export_bdf(source, path, *, title: str | None = None):

@@ -274,8 +274,9 @@ def cmd_export(args):
     tracked = _track(model, "exact")
     points = [p for p in flutter_case(model, tracked) if p.success]
     written = export_vtk(model, out / "vtk", points, phases=args.phases)
-    print(f"{model.basis.n_modes} mode shapes and {len(points)} flutter mode(s) for ParaView "
-          f"(open the .pvd to animate a flutter mode)")
+    flow = " and the flow fields (flow.vtu: cell data)" if hasattr(model.aero, "fv") else ""
+    print(f"{model.basis.n_modes} mode shapes and {len(points)} flutter mode(s){flow} for "
+          f"ParaView (open the .pvd to animate a flutter mode)")
     print("wrote " + ", ".join(str(p) for p in written))
     if not tracked.success:
         print(f"casflutter: solver failed: tracking: {tracked.message}; flutter modes of the "

@@ -1,5 +1,6 @@
-"""VTK output for ParaView through meshio: a surface with vector fields, and a flutter
-mode as a phase series (one .vtu per phase and a .pvd collection that ParaView plays).
+"""VTK output for ParaView through meshio: a surface with vector fields, a flutter mode as
+a phase series (one .vtu per phase and a .pvd collection that ParaView plays), and a
+volume grid (quads in 2D, hexahedra in 3D) with cell fields (flow fields).
 
 Plain arrays in, files out (bottom layer): the caller computes points, quadrilaterals and
 the displacement fields. meshio is an optional dependency (extra ``vtk``).
@@ -14,7 +15,10 @@ import numpy as np
 
 from casflutter.errors import CaseError
 
-__all__ = ["write_surface", "write_phase_series"]
+__all__ = ["write_surface", "write_phase_series", "write_cells", "CELL_TYPES"]
+
+#: meshio cell type per number of nodes of a cell
+CELL_TYPES = {4: "quad", 8: "hexahedron"}
 
 
 def _meshio():
@@ -35,6 +39,29 @@ def write_surface(path, points, quads, fields: dict) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     mesh = meshio.Mesh(np.asarray(points, float), [("quad", np.asarray(quads, int))],
                        point_data={k: np.asarray(v, float) for k, v in fields.items()})
+    meshio.write(path, mesh, file_format="vtu")
+    return path
+
+
+def write_cells(path, points, cells, fields: dict) -> Path:
+    """A grid of quadrilaterals (cells (c, 4)) or hexahedra (cells (c, 8), VTK node order:
+    the bottom face counter-clockwise, then the top face) with cell fields as one .vtu.
+
+    points (n, 3); fields: name -> (c,) or (c, k) arrays (k = 3: a vector).
+    """
+    meshio = _meshio()
+    cells = np.asarray(cells, int)
+    kind = CELL_TYPES.get(cells.shape[1] if cells.ndim == 2 else 0)
+    if kind is None:
+        raise ValueError(f"cells must be (c, 4) or (c, 8), got {cells.shape}")
+    for name, value in fields.items():
+        if np.shape(value)[0] != cells.shape[0]:
+            raise ValueError(f"cell field {name!r} has {np.shape(value)[0]} rows for "
+                             f"{cells.shape[0]} cells")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mesh = meshio.Mesh(np.asarray(points, float), [(kind, cells)],
+                       cell_data={k: [np.asarray(v, float)] for k, v in fields.items()})
     meshio.write(path, mesh, file_format="vtu")
     return path
 
