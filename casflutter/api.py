@@ -7,6 +7,7 @@ Sits just below the CLI: it joins structure, aerodynamics and stability for a
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -242,10 +243,40 @@ def build_modes(case: Case, structural) -> ModalBasis:
 EULER3D_DIRECT_MAX = 60_000
 
 
+#: platforms with MKL wheels, where ``pip install "casflutter[fast]"`` gives PARDISO (the
+#: markers of the ``fast``/``test`` extras in pyproject.toml)
+MKL_PLATFORMS = (("linux", "x86_64"), ("win32", "AMD64"))
+_SUPERLU_HINT = {"given": False}
+
+
+def superlu_hint(case: Case) -> str | None:
+    """The one-line hint that an Euler case runs on SuperLU because pypardiso is missing,
+    logged once per process (logger "casflutter", level INFO); None when it does not
+    apply (not Euler, a backend chosen in the case, PARDISO present, no MKL wheels)."""
+    import platform
+    import sys
+
+    from casflutter.linalg import has_pardiso
+
+    if case.aero.model not in ("euler", "euler3d") or getattr(case.aero, "backend",
+                                                             "auto") != "auto":
+        return None
+    if has_pardiso() or (sys.platform, platform.machine()) not in MKL_PLATFORMS:
+        return None
+    text = ('the Euler operators are factored by SciPy\'s SuperLU: pip install '
+            '"casflutter[fast]" (pypardiso, MKL PARDISO) factors them 2-33x faster '
+            '(README, install)')
+    if not _SUPERLU_HINT["given"]:
+        _SUPERLU_HINT["given"] = True
+        logging.getLogger("casflutter").info(text)
+    return text
+
+
 def build_model(case: Case | str) -> Model:
     """Build the model of a case (a :class:`Case` or the path of a YAML file)."""
     if not isinstance(case, Case):
         case = load_case(case)
+    superlu_hint(case)
     structural = build_structural(case.structure, _source(case))
     basis = build_modes(case, structural)
     aero = build_aero(case.aero, structural)
@@ -272,6 +303,7 @@ def steady_case(case: Case | str):
     """The steady aerodynamic state of a case (CFD models: lift, drag, moment in .info)."""
     if not isinstance(case, Case):
         case = load_case(case)
+    superlu_hint(case)
     aero = build_aero(case.aero, build_structural(case.structure, _source(case)))
     return aero.steady(case.flight.condition())
 

@@ -755,7 +755,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _configure_logging():
     """Progress of long runs off a terminal goes to stderr as log lines (one per tenth
-    of a run, see casflutter.uq.progress); nothing else of ours logs below WARNING."""
+    of a run, see casflutter.uq.progress), and the one-line SuperLU hint of an Euler case
+    without pypardiso (casflutter.api.superlu_hint); nothing else of ours logs below
+    WARNING."""
     logger = logging.getLogger("casflutter")
     if not logger.handlers:
         handler = logging.StreamHandler(sys.stderr)

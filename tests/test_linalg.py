@@ -70,3 +70,32 @@ def test_singular_operator_raises():
     A = sp.csr_matrix(_unsymmetric(500).toarray() * 0 + 1e-300)
     with pytest.raises((ConvergenceError, RuntimeError)):
         ShiftedSolver(A, backend="superlu").solve(0.0, np.ones(500))
+
+
+def test_superlu_hint_is_logged_once_for_euler_cases(monkeypatch, caplog):
+    """Without pypardiso an Euler case logs one line (once per process) naming the fast
+    extra; strip theory, a backend chosen in the case, or PARDISO present: no hint."""
+    import dataclasses
+    import logging
+    from pathlib import Path
+
+    import casflutter.api as api
+    import casflutter.linalg as linalg
+    from casflutter.case import load_case
+
+    cases = Path(__file__).resolve().parents[1] / "cases"
+    euler = load_case(cases / "naca0012_steady.yaml")
+    monkeypatch.setattr(linalg, "has_pardiso", lambda: False)
+    monkeypatch.setattr(api, "_SUPERLU_HINT", {"given": False})
+    monkeypatch.setattr("platform.machine", lambda: "x86_64")
+    monkeypatch.setattr("sys.platform", "linux")
+    with caplog.at_level(logging.INFO, logger="casflutter"):
+        first = api.superlu_hint(euler)
+        second = api.superlu_hint(euler)
+    assert first == second and 'pip install "casflutter[fast]"' in first
+    assert [r.getMessage() for r in caplog.records] == [first] and "\n" not in first
+    assert api.superlu_hint(load_case(cases / "goland.yaml")) is None
+    chosen = dataclasses.replace(euler, aero=dataclasses.replace(euler.aero, backend="superlu"))
+    assert api.superlu_hint(chosen) is None
+    monkeypatch.setattr(linalg, "has_pardiso", lambda: True)
+    assert api.superlu_hint(euler) is None
