@@ -1887,7 +1887,8 @@ class UQSpec(_Spec):
     """Uncertainty propagation settings."""
 
     method: str = declare("choice", default="perturbation",
-                          choices=("perturbation", "montecarlo", "interval", "fuzzy", "sobol"),
+                          choices=("perturbation", "montecarlo", "interval", "fuzzy", "sobol",
+                                   "pce"),
                           desc="propagation method")
     route: str = declare("choice", default="1", choices=("1", "2", "3", "all"),
                          desc='routes: "1", "2" (=1+2), "3" (=1+2+3) or "all"')
@@ -1895,6 +1896,8 @@ class UQSpec(_Spec):
     seed: int = declare("int", default=0, ge=0, le=2**32 - 1, desc="random seed")
     sampling: str = declare("choice", default="random", choices=("random", "lhs"),
                             desc="sampling scheme")
+    degree: int = declare("int", default=3, ge=1, le=10,
+                          desc="pce: total degree of the Hermite polynomial chaos")
 
 
 @_spec

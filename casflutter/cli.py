@@ -408,6 +408,8 @@ def cmd_uq(args):
                             f"(method is {method!r})")
     if args.hdf5 and method != "montecarlo":
         raise CaseError(f"--hdf5: applies to --method montecarlo only (method is {method!r})")
+    if args.degree is not None and method != "pce":
+        raise CaseError(f"--degree: applies to --method pce only (method is {method!r})")
     if not case.uncertain:
         raise CaseError(f"{case.source_path}: uncertain: the case declares no uncertain "
                         "parameters")
@@ -429,6 +431,16 @@ def cmd_uq(args):
                                 "least two parameters (one carries all the variance)")
             n *= len(case.uncertain) + 2     # Saltelli's design: n (p + 2) rows
         _check_sample_stores(case, args, route_arg, n, prefix=method)
+    if method == "pce":
+        for i, u in enumerate(case.uncertain):
+            if u.distribution != "normal":
+                raise CaseError(f"{case.source_path}: uncertain[{i}].distribution: the "
+                                f"polynomial chaos is in Hermite polynomials of normal "
+                                f"parameters, not {u.distribution!r}")
+        if case.correlation is not None and not np.allclose(
+                case.correlation, np.eye(len(case.correlation))):
+            raise CaseError(f"{case.source_path}: correlation: the polynomial chaos needs "
+                            "independent parameters")
     with _dask_scheduler(args) as client:
         return _uq_run(args, case, method, route_arg, client)
 
@@ -538,6 +550,16 @@ def _uq_run(args, case, method, route_arg, client):
                            progress=ProgressReporter(sys.stderr), builder=build_model)
             print(result.summary())
             _save_json(result, out / f"sobol_route{route}.json")
+        elif method == "pce":
+            from casflutter.uq.pce import polynomial_chaos
+
+            result = polynomial_chaos(model, uset, args.degree or settings.degree,
+                                      route=route, quantity="damping", seed=settings.seed,
+                                      flight=flight, mode=onset.mode)
+            print(result.summary())
+            _save_json(result, out / f"pce_route{route}.json")
+            if not result.success or result.n_failed:
+                status = 1
         elif method == "fuzzy":
             from casflutter.uq.fuzzy import fuzzy
 
@@ -730,8 +752,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("uq", help="uncertainty propagation")
     p.add_argument("case")
     p.add_argument("--method", choices=("perturbation", "montecarlo", "interval", "fuzzy",
-                                        "sobol"))
+                                        "sobol", "pce"))
     p.add_argument("--route", choices=("1", "2", "3", "all"))
+    p.add_argument("--degree", type=_integer(1, 10),
+                   help="pce: total degree of the polynomial chaos (default "
+                        "analyses.uq.degree); 2P Sobol' evaluations rounded up to a power "
+                        "of 2, P = C(p + degree, degree) terms")
     p.add_argument("--quantity", choices=("damping", "flutter"),
                    help="interval/fuzzy: damping at the flight condition (default) or the "
                         "flutter value of the case's flutter parameter")

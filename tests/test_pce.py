@@ -43,3 +43,53 @@ def test_design_checks():
         sobol_normal_design(UncertainSet((Normal("a", 0.0, 1.0),)), 12, seed=0)
     with pytest.raises(ValueError, match="normal parameters only"):
         sobol_normal_design(UncertainSet((Uniform("a", 0.0, 1.0),)), 8, seed=0)
+
+
+def test_pce_of_the_store_damping_against_gauss_hermite_quadrature():
+    """goland_store (store.x normal), route 2 damping: the degree-3 expansion on 8 Sobol'
+    evaluations gives the mean and std that 12-point Gauss-Hermite quadrature of the same
+    evaluations gives (the response is smooth: 1e-6 of the std)."""
+    from pathlib import Path
+
+    from casflutter.api import build_model, track_case
+    from casflutter.uq.adapt import uncertain_set
+    from casflutter.uq.pce import polynomial_chaos
+    from casflutter.uq.perturbation import context
+
+    model = build_model(Path(__file__).resolve().parents[1] / "cases" / "goland_store.yaml")
+    tracked = track_case(model)
+    onset = next(c for c in tracked.crossings if c.kind == "onset")
+    flight = model.flight.with_parameter("speed", onset.on_unstable_side(0.02))
+    uset = uncertain_set(model.case)
+    ctx = context(model, uset, route="2", quantity="damping", flight=flight,
+                  mode=onset.mode)
+    result = polynomial_chaos(model, uset, 3, route="2", flight=flight, mode=onset.mode,
+                              seed=1, ctx=ctx)
+    assert result.success and result.n_train == 8 and result.n_failed == 0
+    x, w = np.polynomial.hermite_e.hermegauss(12)
+    w = w / w.sum()
+    (p,) = uset.parameters
+    values = np.array([ctx.evaluate(np.array([p.mean + p.std * xi]))[0] for xi in x])
+    mean = w @ values
+    std = np.sqrt(w @ (values - mean) ** 2)
+    assert result.mean == pytest.approx(mean, abs=1e-6 * std)
+    assert result.std == pytest.approx(std, rel=1e-5)
+    assert result.loo_rms < 1e-6 * std
+    assert "polynomial chaos, route 2" in result.summary()
+
+
+def test_pce_command_line(tmp_path, capsys):
+    from pathlib import Path
+
+    from casflutter.cli import main
+
+    case = Path(__file__).resolve().parents[1] / "cases" / "goland_store.yaml"
+    assert main(["uq", str(case), "--method", "pce", "--route", "1", "--degree", "2",
+                 "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "polynomial chaos, route 1, damping of mode 2: degree 2 (3 terms), 8 Sobol'" in out
+    assert (tmp_path / "pce_route1.json").is_file()
+    assert main(["uq", str(case), "--method", "montecarlo", "--degree", "2",
+                 "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--degree: applies to --method pce only" in err[0]
