@@ -20,7 +20,7 @@ from casflutter.api import build_structural, load_case
 from casflutter.case import parse_case
 from casflutter.errors import CaseError
 from casflutter.io.nastran import (Bar, Bush, Conm2, Material, NastranSpec, Rbe2, Section,
-                                   Spring, section_properties, write_bdf)
+                                   Shell, ShellProperty, Spring, section_properties, write_bdf)
 from casflutter.structure.frame import FrameModel, beam_to_spec
 from casflutter.structure.modes import ModeMap, normal_modes
 
@@ -400,13 +400,14 @@ SMALL_FIELD = "\n".join([
     _small("SPC1", 1, 123456, 1),
     _small("SPC1", 2, 12, 3),
     _small("CQUAD4", 70, 80, 1, 2, 3, 4),
-    _small("PSHELL", 80, 30, "0.01"),
+    _small("PSHELL", 80, 30, "0.01", 30),
     "ENDDATA", ""])
 
 
 def test_small_field_cards_map_to_the_spec(tmp_path):
     """A hand-written small-field BDF: PBARL TUBE, PBAR, CELAS1/PELAS, CBUSH/PBUSH, SPCADD of
-    SPC1s plus a GRID PS field, CQUAD4/PSHELL (read, refused at assembly)."""
+    SPC1s plus a GRID PS field, CQUAD4/PSHELL (read; this one, on collinear grids, refused at
+    assembly; a PSHELL without MID2 refused at reading)."""
     pytest.importorskip("pyNastran")
     from casflutter.io.nastran import read_bdf
 
@@ -419,8 +420,14 @@ def test_small_field_cards_map_to_the_spec(tmp_path):
     A, I1, _, J = section_properties("TUBE", [0.05, 0.04])
     assert (spec.sections[20].A, spec.sections[20].J) == pytest.approx((A, J))
     assert spec.shells == (Shell(70, "CQUAD4", 80, (1, 2, 3, 4)),)
-    with pytest.raises(CaseError, match="CQUAD4 elements are not supported yet"):
+    assert spec.shell_properties[80] == ShellProperty(80, 30, 30, 0, t=0.01)
+    with pytest.raises(CaseError, match="CQUAD4 70: degenerate element"):
         FrameModel(spec).structure()
+    membrane_only = tmp_path / "membrane.bdf"
+    membrane_only.write_text(SMALL_FIELD.replace(_small("PSHELL", 80, 30, "0.01", 30),
+                                                 _small("PSHELL", 80, 30, "0.01")))
+    with pytest.raises(CaseError, match="PSHELL 80: MID2 is blank"):
+        read_bdf(membrane_only)
     # without the shell the model assembles; the CELAS1 couples grid 3 to the CBUSH grid
     import dataclasses
 
