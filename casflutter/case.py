@@ -1123,6 +1123,8 @@ def _check_wingbox_models(structure, aero, ctx):
 #: card -> the fields of it that can be named parameters "<field> of <CARD> <id>"
 NASTRAN_PARAMETER_FIELDS = {
     "MAT1": ("E", "G", "rho"),
+    "MAT8": ("E1", "rho"),
+    "PSHELL": ("T", "nsm"),
     "PBAR": ("A", "I1", "I2", "J", "nsm"),
     "PBEAM": ("A", "I1", "I2", "J", "nsm", "nsi"),
     "PBARL": ("nsm",),
@@ -1136,6 +1138,7 @@ _NASTRAN_NAME = re.compile(r"^(\w+) of ([A-Z0-9]+) ([1-9][0-9]*)$")
 # bounds of the named values (units are the BDF's): moduli, section constants and masses
 # positive, densities, NSM and springs non-negative, CONM2 offsets a sanity range
 _NASTRAN_BOUNDS = {"E": Decl("float", gt=0, le=1e15), "G": Decl("float", gt=0, le=1e15),
+                   "E1": Decl("float", gt=0, le=1e15), "T": Decl("float", gt=0, le=1e6),
                    "rho": Decl("float", ge=0, le=1e6), "A": Decl("float", gt=0, le=1e12),
                    "I1": Decl("float", gt=0, le=1e12), "I2": Decl("float", gt=0, le=1e12),
                    "J": Decl("float", gt=0, le=1e12), "nsm": Decl("float", ge=0, le=1e9),
@@ -1241,7 +1244,10 @@ class ModalSpec(_ImportedSpec):
 
     model: ClassVar[str] = "modal"
 
-    file: Path = declare("path", desc=".csv, .npz or .op2 (formats in docs/modal_data.md)")
+    file: Path = declare("path", desc=".csv, .npz, .op2 or .pch (formats in docs/modal_data.md)")
+    geometry: Path | None = declare("path", default=None,
+                                    desc="BDF with the GRIDs of a .pch file (a punch has no "
+                                         "geometry; read by pyNastran)")
     modes: int = declare("int", default=6, ge=1, le=100,
                          desc="retained modes, the lowest (<= the modes in the file)")
     damping: float = declare("float", default=0.0, ge=0, le=1, units="-",
@@ -1886,7 +1892,8 @@ class UQSpec(_Spec):
     """Uncertainty propagation settings."""
 
     method: str = declare("choice", default="perturbation",
-                          choices=("perturbation", "montecarlo", "interval", "fuzzy", "sobol"),
+                          choices=("perturbation", "montecarlo", "interval", "fuzzy", "sobol",
+                                   "pce"),
                           desc="propagation method")
     route: str = declare("choice", default="1", choices=("1", "2", "3", "all"),
                          desc='routes: "1", "2" (=1+2), "3" (=1+2+3) or "all"')
@@ -1894,6 +1901,8 @@ class UQSpec(_Spec):
     seed: int = declare("int", default=0, ge=0, le=2**32 - 1, desc="random seed")
     sampling: str = declare("choice", default="random", choices=("random", "lhs"),
                             desc="sampling scheme")
+    degree: int = declare("int", default=3, ge=1, le=10,
+                          desc="pce: total degree of the Hermite polynomial chaos")
 
 
 @_spec

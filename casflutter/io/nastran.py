@@ -3,11 +3,15 @@
 :func:`read_bdf` reads a BDF through pyNastran (optional extra ``casflutter[nastran]``) into
 a :class:`NastranSpec` of plain numbers: grids in basic coordinates, bar/beam elements with
 their orientation vectors, the section properties of PBAR, PBEAM (constant section) and
-PBARL/PBEAML (shapes ROD, TUBE, BAR, BOX), MAT1, CONM2, CELAS1/CELAS2 (PELAS), CBUSH
-(PBUSH K1..K6), RBE2, the SPC set, shell elements (CQUAD4/CTRIA3 with PSHELL, MAT8, kept
-for later assembly) and the PARAMs COUPMASS and WTMASS. :func:`write_bdf` writes such a
+PBARL/PBEAML (shapes ROD, TUBE, BAR, BOX), MAT1, MAT8, CONM2, CELAS1/CELAS2 (PELAS), CBUSH
+(PBUSH K1..K6), RBE2, the SPC set, shell elements (CQUAD4/CTRIA3 with PSHELL: MID1
+membrane, MID2 bending, MID3 transverse shear, T, 12I/T^3, TS/T, NSM; element THETA) and
+the PARAMs COUPMASS and WTMASS. :func:`write_bdf` writes such a
 spec as large-field bulk data (10 significant digits), without pyNastran.
-:func:`read_op2_modes` reads real eigenvectors from an OP2 file (pyNastran).
+:func:`read_op2_modes` reads real eigenvectors from an OP2 file (pyNastran);
+:func:`read_punch_modes` reads eigenvectors from a SORT1 punch (.pch) file with our own
+parser (pyNastran 1.4 reads punch *bulk data* but has no reader for punched *results*),
+taking the grid positions from a BDF (pyNastran); :func:`write_punch_modes` writes one.
 
 Cards or options the assembly cannot represent (bar offsets, pin flags, tapered beams,
 displacement coordinate systems, non-zero enforced SPC values, ...) are refused here with a
@@ -16,6 +20,7 @@ one-line CaseError naming the card, never silently dropped.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from math import pi
 from pathlib import Path
@@ -24,8 +29,9 @@ import numpy as np
 
 from casflutter.errors import CaseError
 
-__all__ = ["Section", "Material", "Bar", "Conm2", "Spring", "Bush", "Rbe2", "Shell",
+__all__ = ["Section", "Material", "Mat8", "ShellProperty", "Bar", "Conm2", "Spring", "Bush", "Rbe2", "Shell",
            "NastranSpec", "section_properties", "read_bdf", "write_bdf", "read_op2_modes",
+           "read_punch", "read_punch_modes", "write_punch_modes", "read_grid_positions",
            "PBARL_SHAPES"]
 
 #: PBARL/PBEAML shapes with section formulas here (DIMi as in the NASTRAN manuals)
@@ -64,12 +70,50 @@ class Section:
 
 @dataclass(frozen=True)
 class Material:
-    """MAT1: Young's modulus ``E``, shear modulus ``G``, density ``rho``."""
+    """MAT1: Young's modulus ``E``, shear modulus ``G``, density ``rho``; Poisson's ratio
+    ``nu`` (None: E/(2G) - 1, NASTRAN's rule when NU is blank)."""
 
     mid: int
     E: float
     G: float
     rho: float
+    nu: float | None = None
+
+    @property
+    def poisson(self) -> float:
+        return self.E / (2.0 * self.G) - 1.0 if self.nu is None else self.nu
+
+
+@dataclass(frozen=True)
+class Mat8:
+    """MAT8 (orthotropic shell material, material axes 1, 2): moduli ``E1``, ``E2``,
+    ``G12``, transverse shear moduli ``G1Z``, ``G2Z`` (0: NASTRAN's blank = G12 here),
+    Poisson's ratio ``nu12``, density ``rho``."""
+
+    mid: int
+    E1: float
+    E2: float
+    nu12: float
+    G12: float
+    G1Z: float
+    G2Z: float
+    rho: float
+
+
+@dataclass(frozen=True)
+class ShellProperty:
+    """PSHELL ``pid``: materials ``mid1`` (membrane), ``mid2`` (bending), ``mid3``
+    (transverse shear; 0: NASTRAN leaves the plate rigid in shear), thickness ``t``,
+    ``bending_ratio`` 12I/T^3, ``shear_ratio`` TS/T, ``nsm`` (mass per area)."""
+
+    pid: int
+    mid1: int
+    mid2: int
+    mid3: int
+    t: float
+    bending_ratio: float = 1.0
+    shear_ratio: float = 0.833333
+    nsm: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -136,12 +180,14 @@ class Rbe2:
 
 @dataclass(frozen=True)
 class Shell:
-    """CQUAD4/CTRIA3 ``eid`` with property ``pid`` on ``grids`` (read, not yet assembled)."""
+    """CQUAD4/CTRIA3 ``eid`` with property ``pid`` on ``grids`` (3 or 4, NASTRAN order);
+    ``theta`` the material angle (deg) from the element x axis (THETA field)."""
 
     eid: int
     card: str
     pid: int
     grids: tuple
+    theta: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -325,7 +371,13 @@ def read_bdf(path, *, spc=None) -> NastranSpec:
     materials, sections, shell_props = {}, {}, {}
     for mid, mat in model.materials.items():
         if mat.type == "MAT1":
-            materials[mid] = Material(mid, float(mat.e), float(mat.g), float(mat.rho or 0.0))
+            materials[mid] = Material(mid, float(mat.e), float(mat.g), float(mat.rho or 0.0),
+                                      nu=None if mat.nu is None else float(mat.nu))
+        elif mat.type == "MAT8":
+            g12 = float(mat.g12 or 0.0)
+            materials[mid] = Mat8(mid, float(mat.e11), float(mat.e22), float(mat.nu12 or 0.0),
+                                  g12, float(mat.g1z or g12), float(mat.g2z or g12),
+                                  float(mat.rho or 0.0))
     bars, shells, springs, bushes = [], [], [], []
     used_pids = set()
     for eid, e in sorted(model.elements.items()):
@@ -342,7 +394,17 @@ def read_bdf(path, *, spc=None) -> NastranSpec:
             bars.append(Bar(eid, e.type, int(e.pid), int(e.nodes[0]), int(e.nodes[1]), v))
             used_pids.add(int(e.pid))
         elif e.type in ("CQUAD4", "CTRIA3"):
-            shells.append(Shell(eid, e.type, int(e.pid), tuple(int(g) for g in e.nodes)))
+            if isinstance(e.theta_mcid, int):
+                _refuse(e.type, eid, f"MCID={e.theta_mcid}: a material coordinate system is "
+                                     f"not supported (give THETA in degrees)")
+            if not _is_zero(e.zoffset):
+                _refuse(e.type, eid, "ZOFFS offsets are not supported")
+            thick = [t for t in (e.T1, e.T2, e.T3, getattr(e, "T4", None)) if t is not None]
+            if thick or e.tflag not in (0, None):
+                _refuse(e.type, eid, "corner thicknesses T1..T4 / TFLAG are not supported "
+                                     "(the PSHELL T is used)")
+            shells.append(Shell(eid, e.type, int(e.pid), tuple(int(g) for g in e.nodes),
+                                theta=float(e.theta_mcid or 0.0)))
             used_pids.add(int(e.pid))
         elif e.type in ("CELAS1", "CELAS2"):
             k = float(e.k) if e.type == "CELAS2" else float(model.properties[e.pid].k)
@@ -367,15 +429,14 @@ def read_bdf(path, *, spc=None) -> NastranSpec:
     for pid in sorted(used_pids):
         p = model.properties[pid]
         if p.type in ("PBAR", "PBEAM", "PBARL", "PBEAML", "PSHELL"):
-            sections[pid] = _section(pid, p) if p.type != "PSHELL" else None
             if p.type == "PSHELL":
-                shell_props[pid] = {"mid": int(p.mid1 or 0), "t": float(p.t or 0.0),
-                                    "nsm": float(p.nsm or 0.0)}
-                del sections[pid]
+                shell_props[pid] = _shell_property(pid, p, materials)
+            else:
+                sections[pid] = _section(pid, p)
         else:
             _refuse(p.type, pid, "property type is not supported")
     for sec in sections.values():
-        if sec.mid not in materials:
+        if not isinstance(materials.get(sec.mid), Material):
             _refuse(sec.card, sec.pid, f"material {sec.mid} is not a MAT1")
 
     masses = []
@@ -408,6 +469,28 @@ def read_bdf(path, *, spc=None) -> NastranSpec:
                        bushes=tuple(bushes), rbe2=tuple(rbe2), spc=constraints,
                        shells=tuple(shells), shell_properties=shell_props,
                        coupled_mass=coupled, wtmass=wtmass, title=title)
+
+
+def _shell_property(pid, p, materials) -> ShellProperty:
+    """A PSHELL as a ShellProperty; refuses what the flat MITC4 shell cannot represent."""
+    mids = [int(m or 0) for m in (p.mid1, p.mid2, p.mid3)]
+    if p.mid4:
+        _refuse("PSHELL", pid, "MID4 (membrane-bending coupling) is not supported")
+    if not mids[1]:
+        _refuse("PSHELL", pid, "MID2 is blank (membrane only): the shell element needs "
+                               "bending stiffness")
+    if not mids[0]:
+        _refuse("PSHELL", pid, "MID1 is blank (bending only) is not supported")
+    if not p.t or p.t <= 0:
+        _refuse("PSHELL", pid, f"thickness T={p.t} must be positive")
+    for m in mids:
+        if m and not isinstance(materials.get(m), (Material, Mat8)):
+            _refuse("PSHELL", pid, f"material {m} is not a MAT1 or MAT8")
+    z1, z2 = (float(z) if z is not None else None for z in (p.z1, p.z2))
+    if z1 is not None and z2 is not None and not np.isclose(z1, -z2):
+        _refuse("PSHELL", pid, "unsymmetric fibre distances Z1/Z2 are not supported")
+    return ShellProperty(pid, *mids, t=float(p.t), bending_ratio=float(p.twelveIt3 or 1.0),
+                         shear_ratio=float(p.tst or 0.833333), nsm=float(p.nsm or 0.0))
 
 
 def _section(pid, p) -> Section:
@@ -478,6 +561,165 @@ def read_op2_modes(path):
     return freq, mass, points, shapes
 
 
+# -- punch (.pch) eigenvectors ------------------------------------------------------------
+
+_PUNCH_EIGENVALUE = re.compile(
+    r"^\$EIGENVALUE\s*=\s*(?:\(\s*(?P<re>\S+?)\s*,\s*(?P<im>\S+?)\s*\)|(?P<real>\S+))"
+    r"\s+MODE\s*=\s*(?P<mode>\d+)")
+
+
+def read_punch(path):
+    """The eigenvector blocks of a SORT1 punch file, as written by NASTRAN.
+
+    Each block: ``$EIGENVECTOR``, ``$REAL OUTPUT`` or ``$REAL-IMAGINARY OUTPUT``,
+    ``$EIGENVALUE = lambda MODE = n`` (real: lambda = omega^2; complex: (a, omega)), then
+    per grid ``ID G T1 T2 T3`` with ``-CONT-`` lines R1 R2 R3 (and, complex, the imaginary
+    T and R lines); scalar points (``S``) and other result blocks are skipped. Columns
+    73-80 (the line counter) are ignored. Returns ``(modes (m,), eigenvalues (m,) complex
+    for complex blocks else real, grids (p,), shapes (m, p, 6) complex or real)``.
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text(errors="replace").splitlines()
+    except OSError as exc:
+        raise CaseError(f"{path}: cannot read: {exc}") from None
+    blocks, name, kind, current, record = [], None, None, None, None
+
+    def close_record():
+        if record is not None and current is not None and record[1] == "G":
+            current["rows"].append((record[0], record[2]))
+
+    for number, raw in enumerate(lines, 1):
+        line = raw[:72].rstrip()
+        if not line.strip():
+            continue
+        if line.startswith("$"):
+            close_record()
+            record = None
+            text = line[1:].strip()
+            m = _PUNCH_EIGENVALUE.match(line)
+            if m:
+                if name != "EIGENVECTOR":
+                    current = None
+                    continue
+                if m.group("real") is not None:
+                    value = float(m.group("real"))
+                else:
+                    value = complex(float(m.group("re")), float(m.group("im")))
+                current = {"mode": int(m.group("mode")), "value": value, "kind": kind,
+                           "rows": []}
+                blocks.append(current)
+            elif text.endswith("OUTPUT"):
+                kind = text
+            elif "=" not in text:
+                name, current = text.split()[0] if text else "", None
+            continue
+        if current is None:
+            continue
+        parts = line.split()
+        try:
+            if parts[0] == "-CONT-":
+                if record is None:
+                    raise ValueError("-CONT- without a grid line")
+                record[2].extend(float(x) for x in parts[1:])
+            else:
+                close_record()
+                record = (int(parts[0]), parts[1], [float(x) for x in parts[2:]])
+        except (ValueError, IndexError):
+            raise CaseError(f"{path}: line {number}: cannot read {line.strip()[:40]!r} as "
+                            f"a punch eigenvector line") from None
+    close_record()
+    if not blocks:
+        raise CaseError(f"{path}: has no $EIGENVECTOR blocks (punch eigenvectors: "
+                        f"SOL 103 with DISP(PUNCH))")
+    kinds = {b["kind"] for b in blocks}
+    if kinds - {"REAL OUTPUT", "REAL-IMAGINARY OUTPUT"}:
+        raise CaseError(f"{path}: {sorted(kinds - {'REAL OUTPUT', 'REAL-IMAGINARY OUTPUT'})[0]}"
+                        f" is not supported (REAL or REAL-IMAGINARY output)")
+    complex_ = kinds == {"REAL-IMAGINARY OUTPUT"}
+    if len(kinds) > 1:
+        raise CaseError(f"{path}: mixes real and complex eigenvector blocks")
+    width = 12 if complex_ else 6
+    grids = [g for g, _ in blocks[0]["rows"]]
+    shapes = []
+    for b in blocks:
+        if [g for g, _ in b["rows"]] != grids:
+            raise CaseError(f"{path}: mode {b['mode']} lists other grids than mode "
+                            f"{blocks[0]['mode']}")
+        if any(len(v) != width for _, v in b["rows"]):
+            raise CaseError(f"{path}: mode {b['mode']}: a grid has not {width} values")
+        a = np.array([v for _, v in b["rows"]], float).reshape(len(grids), width)
+        shapes.append(a[:, :6] + 1j * a[:, 6:] if complex_ else a)
+    return (np.array([b["mode"] for b in blocks]), np.array([b["value"] for b in blocks]),
+            np.array(grids, int), np.array(shapes))
+
+
+def read_grid_positions(path, grids) -> np.ndarray:
+    """(p, 3) basic positions of ``grids`` from the GRID cards of a BDF (pyNastran)."""
+    read, _ = _pynastran("reading grid positions from a BDF")
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"{path}: no such BDF file")
+    try:
+        model = read(str(path), xref=True, debug=None)
+    except Exception as exc:  # pyNastran raises many kinds; report one line
+        raise CaseError(f"{path}: pyNastran could not read it: "
+                        f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}") from None
+    missing = [int(g) for g in grids if int(g) not in model.nodes]
+    if missing:
+        raise CaseError(f"{path}: has no GRID for {missing[:5]}")
+    for g in grids:
+        if model.nodes[int(g)].cd not in (0, None):
+            _refuse("GRID", int(g), "displacement coordinate system CD is not basic: the "
+                                    "punched components are not in basic axes")
+    return np.array([model.nodes[int(g)].get_position() for g in grids], float)
+
+
+def read_punch_modes(path, geometry):
+    """Normal modes of a punch file with grid positions from the BDF ``geometry``:
+    ``(frequency_hz (m,), generalised_mass (m,), points (p, 3), shapes (m, p, 6))``.
+
+    Real blocks: f = sqrt(lambda)/(2 pi). Complex blocks are accepted when they are normal
+    modes (real part of the eigenvalue and imaginary part of the vector below 1e-6 of the
+    magnitudes): f = omega/(2 pi). The punch carries no generalised masses: 1 is assumed
+    (EIGRL/EIGR NORM=MASS, NASTRAN's default); give CSV/NPZ data otherwise.
+    """
+    modes, value, grids, shapes = read_punch(path)
+    if np.iscomplexobj(shapes):
+        scale = np.abs(shapes).max(axis=(1, 2), keepdims=True)
+        if np.any(np.abs(shapes.imag) > 1e-6 * np.maximum(scale, 1e-300)) or \
+                np.any(np.abs(value.real) > 1e-6 * np.abs(value)):
+            raise CaseError(f"{path}: complex modes with damping or phase (not normal modes)")
+        freq, shapes = np.abs(value.imag) / (2 * pi), shapes.real
+    else:
+        if np.any(value < 0):
+            raise CaseError(f"{path}: negative eigenvalue {value.min():g} (mode "
+                            f"{int(modes[np.argmin(value)])})")
+        freq = np.sqrt(value) / (2 * pi)
+    return freq, np.ones_like(freq), read_grid_positions(geometry, grids), shapes
+
+
+def write_punch_modes(path, frequency_hz, grids, shapes, *, title="casflutter") -> Path:
+    """Write real modes as SORT1 punch eigenvector blocks (REAL OUTPUT, lambda = omega^2),
+    the layout NASTRAN punches for SOL 103 DISP(PUNCH); shapes (m, p, 6) at grids (p,)."""
+    out = []
+
+    def put(text):
+        out.append(f"{text:<72s}{len(out) + 1:8d}")
+
+    for k, (f, shape) in enumerate(zip(frequency_hz, shapes)):
+        for text in (f"$TITLE   = {title[:60]}", "$SUBTITLE=", "$LABEL   =", "$EIGENVECTOR",
+                     "$REAL OUTPUT", f"$SUBCASE ID = {1:11d}",
+                     f"$EIGENVALUE = {(2 * pi * f) ** 2:14.7E}  MODE = {k + 1:5d}"):
+            put(text)
+        for g, row in zip(grids, shape):
+            put(f"{int(g):10d}       G{row[0]:18.6E}{row[1]:18.6E}{row[2]:18.6E}")
+            put(f"-CONT-{'':12s}{row[3]:18.6E}{row[4]:18.6E}{row[5]:18.6E}")
+    path = Path(path)
+    path.write_text("\n".join(out) + "\n")
+    return path
+
+
 # ---------------------------------------------------------------------------------------
 # writing (no pyNastran)
 # ---------------------------------------------------------------------------------------
@@ -518,7 +760,15 @@ def write_bdf(spec: NastranSpec, path, *, title: str = "casflutter export") -> P
     for g, x in zip(spec.grids, spec.xyz):
         out += _card("GRID", int(g), 0, *map(float, x))
     for m in spec.materials.values():
-        out += _card("MAT1", m.mid, m.E, m.G, None, m.rho)
+        if isinstance(m, Mat8):
+            out += _card("MAT8", m.mid, m.E1, m.E2, m.nu12, m.G12, m.G1Z, m.G2Z, m.rho)
+        else:
+            out += _card("MAT1", m.mid, m.E, m.G, m.nu, m.rho)
+    for p in spec.shell_properties.values():
+        out += _card("PSHELL", p.pid, p.mid1, p.t, p.mid2, p.bending_ratio, p.mid3 or None,
+                     p.shear_ratio, p.nsm)
+    for e in spec.shells:
+        out += _card(e.card, e.eid, e.pid, *e.grids, float(e.theta))
     for s in spec.sections.values():
         if s.card == "PBEAM":
             c1, c2 = s.nsm_offset
