@@ -53,9 +53,9 @@ def _case(chordwise, spanwise, lags=4):
     return parse_case(data, str(CASE))
 
 
-def aic_cost(chordwise, spanwise, symmetric, k):
+def aic_cost(chordwise, spanwise, symmetry, k):
     d = DoubletLattice(semispan=6.096, root_chord=1.8288, x_ref=0.33, chordwise=chordwise,
-                       spanwise=spanwise, symmetric=symmetric, reduced_frequencies=tuple(k))
+                       spanwise=spanwise, symmetry=symmetry, reduced_frequencies=tuple(k))
     t0 = time.perf_counter()
     Q = d.frequency_response(k)
     t_q = time.perf_counter() - t0
@@ -63,7 +63,7 @@ def aic_cost(chordwise, spanwise, symmetric, k):
     fit = fit_roger(k, Q, default_lags(max(k), 4))
     t_fit = time.perf_counter() - t0
     n = chordwise * spanwise
-    return {"chordwise": chordwise, "spanwise": spanwise, "symmetric": symmetric,
+    return {"chordwise": chordwise, "spanwise": spanwise, "symmetry": symmetry,
             "panels": n, "kernel_entries": len(d._grids()) * n * n,
             "n_k": len(k), "q_wall": t_q, "fit_wall": t_fit, "total_wall": t_q + t_fit,
             "fit_errors": fit.errors.tolist(), "fit_max_error": fit.max_error}, Q
@@ -113,10 +113,10 @@ def main(argv=None):
                               "load_average": os.getloadavg()}}
     k = np.asarray(build_k(base))
     rows = []
-    for symmetric in (True, False):
-        row, _ = aic_cost(*base, symmetric, k)
+    for symmetry in ("symmetric", "none"):
+        row, _ = aic_cost(*base, symmetry, k)
         rows.append(row)
-        print(f"Q(k) {base[0]}x{base[1]} {'with its image' if symmetric else 'no image'} "
+        print(f"Q(k) {base[0]}x{base[1]} {'no image' if symmetry == 'none' else 'with its image'} "
               f"({row['panels']} panels, {row['kernel_entries']} kernel entries, "
               f"{row['n_k']} k): {row['q_wall']:.2f} s, "
               f"fit {row['fit_wall']:.3f} s, max fit error {row['fit_max_error']:.2e}")

@@ -31,7 +31,7 @@ aero:
   lags: 4
   k_max: 1.3
   frequencies: 10
-  symmetric: true
+  symmetry: symmetric
 
 flight:
   speed: 120.0               # m/s (nominal, start of the sweep)

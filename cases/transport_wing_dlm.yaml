@@ -65,7 +65,7 @@ aero:
   lags: 6
   k_max: 1.5
   frequencies: 12
-  symmetric: true
+  symmetry: symmetric
 
 flight:
   mach: 0.85

@@ -159,7 +159,7 @@ def build_aero(spec, structural):
         return DoubletLattice(**geometry, dihedral_deg=spec.dihedral_deg,
                               chordwise=spec.chordwise, spanwise=spec.spanwise,
                               reduced_frequencies=k, lags=spec.lags, constrain=constrain,
-                              rfa=spec.rfa, symmetric=spec.symmetric)
+                              rfa=spec.rfa, symmetry=spec.symmetry)
     raise CaseError(f"aero.model: unsupported model {spec.model!r}")
 
 
@@ -189,7 +189,7 @@ def _wingbox_aero(spec, wing: WingboxBeam):
                           sweep_deg=wing.leading_edge_sweep_deg,
                           dihedral_deg=spec.dihedral_deg, chordwise=spec.chordwise,
                           spanwise=spec.spanwise, reduced_frequencies=k, lags=spec.lags,
-                          constrain=constrain, rfa=spec.rfa, symmetric=spec.symmetric)
+                          constrain=constrain, rfa=spec.rfa, symmetry=spec.symmetry)
 
 
 @dataclass

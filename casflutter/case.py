@@ -806,6 +806,8 @@ class WingboxSpec(_ParametricSpec):
 # through the shared field system.
 
 PLATE_SYMMETRY = ("none", "symmetric", "antisymmetric")
+#: the doublet lattice's root-plane images (aero.dlm.IMAGE_SYMMETRIES; case.py imports no aero)
+DLM_SYMMETRY = ("none", "symmetric", "antisymmetric")
 _PLATE_MAX_NODES = 600
 
 
@@ -1585,8 +1587,11 @@ class DlmSpec(_Spec):
     constrain_k: float | None = declare("float", default=None, gt=0, le=5, units="-",
                                         desc="a second reduced frequency fitted exactly "
                                              "(rounded to the nearest tabulated one)")
-    symmetric: bool = declare("bool", default=True,
-                              desc="mirror image in the root plane (half wing at a wall)")
+    symmetry: str = declare("choice", default="symmetric", choices=DLM_SYMMETRY,
+                            desc="image in the root plane: none (the half wing alone), "
+                                 "symmetric (half wing at a wall) or antisymmetric (image "
+                                 "with the opposite wash and pressures); a plate's "
+                                 "structure.symmetry must agree")
 
     @classmethod
     def _read_nested(cls, mapping, values, path, ctx):
@@ -2073,7 +2078,7 @@ def _check_models(structure, aero, flight, ctx):
 
 def _check_plate_dlm(structure, aero, ctx):
     """The doublet lattice takes a plate's outline: a straight trapezoid, the same taper and
-    sweep when the case gives them, and no antisymmetric image (not available yet)."""
+    sweep when the case gives them, and the image of the plate's centre-plane symmetry."""
     pf = structure.planform
     if pf.kink is not None:
         ctx.fail("structure.planform.kink", "aero.model dlm has a straight trapezoidal "
@@ -2089,11 +2094,9 @@ def _check_plate_dlm(structure, aero, ctx):
     if taper > 1.0:
         ctx.fail("structure.planform.tip_chord", "aero.model dlm needs tip_chord <= "
                                                  "root_chord")
-    if structure.symmetry == "antisymmetric":
-        ctx.fail("structure.symmetry", "antisymmetric needs an anti-mirrored image in the "
-                                       "aerodynamics, which aero.model dlm does not have yet")
-    if structure.symmetry == "symmetric" and not aero.symmetric:
-        ctx.fail("aero.symmetric", "must be true for a symmetric half model")
+    if structure.symmetry != "none" and aero.symmetry != structure.symmetry:
+        ctx.fail("aero.symmetry", f"must be {structure.symmetry} for the {structure.symmetry} "
+                                  f"half model (structure.symmetry), got {aero.symmetry}")
 
 
 def _parameter_decls(structure) -> dict[str, Decl]:

@@ -88,7 +88,7 @@ def test_quick_dlm_benchmark_writes_a_consistent_record(tmp_path):
     module.main(["--quick", "--out", str(out)])
     record = json.loads(out.read_text())
     assert record["benchmark"] == "dlm" and record["quick"]
-    assert {r["symmetric"] for r in record["aic_cost"]} == {True, False}
+    assert {r["symmetry"] for r in record["aic_cost"]} == {"symmetric", "none"}
     flutter = record["flutter"]
     assert flutter["success"] and abs(flutter["speed_rel_diff"]) < 5e-3
     for key in ("hopf_wall", "pk_wall", "track_wall", "hopf_speed", "pk_speed"):

@@ -45,7 +45,7 @@ def small_model():
 def test_dlm_tends_to_the_vlm_as_k_goes_to_zero():
     from panelaero import VLM
 
-    d = DoubletLattice(**GOLAND, chordwise=4, spanwise=8, symmetric=False)
+    d = DoubletLattice(**GOLAND, chordwise=4, spanwise=8, symmetry="none")
     Q0 = d.frequency_response([0.0])[0]
     # k = 0 is PanelAero's VLM: the same interface matrix from its own Q_jj
     W0, _, S, area = d._spline()
@@ -60,7 +60,8 @@ def test_dlm_tends_to_the_vlm_as_k_goes_to_zero():
 def test_steady_lift_up_for_nose_up_pitch_and_symmetric_image_raises_it():
     lift = {}
     for symmetric in (False, True):
-        d = DoubletLattice(**GOLAND, chordwise=6, spanwise=20, symmetric=symmetric)
+        d = DoubletLattice(**GOLAND, chordwise=6, spanwise=20,
+                           symmetry="symmetric" if symmetric else "none")
         Q = d.frequency_response([0.0])[0]
         x = np.zeros(Q.shape[0])
         x[1::2] = 1.0                                  # unit pitch of every strip
@@ -221,6 +222,86 @@ def test_planar_image_by_half_and_cross_grids_equals_the_full_mirrored_wing():
     k = [0.0, 0.5, 1.2]
     a, b = fast.frequency_response(k, 0.5), full.frequency_response(k, 0.5)
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+
+
+def _mirrored_by_hand(half):
+    """The full-span panel list of a half wing: the half's panels, then their images in the
+    root plane, each built here from the half's own panels by R = diag(1, -1, 1) (left and
+    right doublet-line ends swapped so every panel runs left to right, normal R n up)."""
+    R = np.array([1.0, -1.0, 1.0])
+    image = {"offset_P1": half["offset_P3"] * R, "offset_P3": half["offset_P1"] * R,
+             "offset_j": half["offset_j"] * R, "offset_k": half["offset_k"] * R,
+             "offset_l": half["offset_l"] * R, "N": half["N"] * R, "A": half["A"],
+             "l": half["l"]}
+    full = {key: np.concatenate([half[key], image[key]]) for key in image}
+    full["n"] = 2 * half["n"]
+    return full
+
+
+def _full_span_q(d, k, mach):
+    """Q(ik) (2 n_if, 2 n_if) of the full-span wing solved with no image: the half wing's
+    strips, then the image strips in the same order, each with heave along its own (up)
+    normal and nose-up pitch; PanelAero's AIC of the whole wing, one solve."""
+    from panelaero import DLM, VLM
+
+    grid = _mirrored_by_hand(d.aerogrid())
+    L = d.ref_length
+    A = VLM.calc_Ajj(aerogrid=copy.deepcopy(grid), Ma=mach)[0].astype(complex)
+    if k:
+        A += DLM.calc_Ajj(aerogrid=copy.deepcopy(grid), Ma=mach, k=k / L, method="parabolic")
+    W0, W1, S, area = d._spline()
+    block = lambda a: np.block([[a, np.zeros_like(a)], [np.zeros_like(a), a]])
+    cp = -np.linalg.solve(A, block(W0 + 1j * k * W1))
+    return block(S).T @ (np.concatenate([area, area])[:, None] * cp) / L**2
+
+
+@pytest.mark.parametrize("dihedral", [0.0, 8.0])
+def test_half_wing_images_equal_the_full_span_wing_in_symmetric_and_antisymmetric_motion(
+        dihedral):
+    """The half model with its image (planar: half + cross influence matrices; dihedral:
+    the mirrored wing with the wash [w; s w]) = the full-span wing without image under the
+    motion x_image = s x (s = +1 symmetric, -1 antisymmetric), k = 0, 0.3, 0.9, M 0.5."""
+    kw = dict(GOLAND, chordwise=4, spanwise=8, taper=0.6, sweep_deg=25.0,
+              dihedral_deg=dihedral)
+    n = 2 * kw["spanwise"]
+    for k in (0.0, 0.3, 0.9):
+        Q = _full_span_q(DoubletLattice(**kw, symmetry="none"), k, 0.5)
+        # the hand-mirrored wing is mirror-symmetric: the image rows repeat the half's
+        np.testing.assert_allclose(Q[n:, n:], Q[:n, :n], rtol=0, atol=1e-12 * abs(Q).max())
+        for symmetry, s in (("symmetric", 1.0), ("antisymmetric", -1.0)):
+            d = DoubletLattice(**kw, symmetry=symmetry)
+            assert len(d._grids()) == (2 if dihedral == 0.0 else 1)
+            half = d.frequency_response([k], 0.5)[0]
+            assert np.max(np.abs(half - (Q[:n, :n] + s * Q[:n, n:]))) <= 1e-12 * abs(Q).max()
+    # the images differ: the antisymmetric one is no symmetric or missing image
+    d = {s: DoubletLattice(**kw, symmetry=s).frequency_response([0.3], 0.5)[0]
+         for s in ("none", "symmetric", "antisymmetric")}
+    assert np.linalg.norm(d["antisymmetric"] - d["symmetric"]) > 0.1 * np.linalg.norm(d["none"])
+
+
+def test_antisymmetric_image_lowers_the_steady_lift():
+    """Unit pitch of every strip: the antisymmetric image doubles the root's trailing
+    vorticity (the bound vortex changes sign across the root), so the half wing lifts less
+    than alone, and alone less than with the symmetric image."""
+    lift = {}
+    for symmetry in ("antisymmetric", "none", "symmetric"):
+        d = DoubletLattice(**GOLAND, chordwise=6, spanwise=20, symmetry=symmetry)
+        Q = d.frequency_response([0.0])[0]
+        lift[symmetry] = float((Q[0::2, 1::2]).sum().real)
+    assert 0 < lift["antisymmetric"] < lift["none"] < lift["symmetric"]
+
+
+def test_dlm_image_must_agree_with_the_plate_symmetry_and_old_key_is_refused():
+    data = _yaml("cases/goland_dlm.yaml")
+    data["aero"]["symmetric"] = True
+    with pytest.raises(CaseError, match="aero.symmetric"):
+        parse_case(data, "x.yaml")
+    data["aero"].pop("symmetric")
+    data["aero"]["symmetry"] = "mirror"
+    with pytest.raises(CaseError, match="aero.symmetry"):
+        parse_case(data, "x.yaml")
+    with pytest.raises(ValueError, match="symmetry must be one of"):
+        DoubletLattice(**GOLAND, symmetry="mirror")
 
 
 @pytest.mark.slow

@@ -7,13 +7,25 @@ equal in chord fraction and in span. Each panel carries a doublet line on its qu
 chord, its downwash (collocation) point at 3/4 chord and mid span, its load point at 1/4
 chord and mid span, area A_p and unit normal n_p. PanelAero gives the aerodynamic influence
 coefficients: pressure jumps ``cp = Q_jj(M, k) w`` from normal washes ``w`` (normalised by U)
-with the dimensional reduced frequency k / L; at k = 0 its DLM is its VLM. With
-``symmetric`` the wing is mirrored in the root plane (a half wing at a wall, i.e. the
-symmetric motion of the full wing): the image panels are built from left to right with
-their normals up, as PanelAero's kernels expect, get the same wash as their originals, and
-only the pressures on the real half are kept. (PanelAero's own ``mirror_aerogrid_xz``
-flips the image normals instead; its DLM kernel takes the panel dihedral from arcsin of
-the normal's sine, which cannot see that flip, and a test here found its unsteady increment
+with the dimensional reduced frequency k / L; at k = 0 its DLM is its VLM.
+
+Centre-plane image (``symmetry``). "none": the half wing alone. "symmetric" or
+"antisymmetric": the wing is mirrored in the root plane by R = diag(1, -1, 1) and the half
+wing models the symmetric or antisymmetric motion of the full wing. The image panels are
+built from left to right with their normals up (n' = R n), as PanelAero's kernels expect,
+and only the pressures on the real half are kept. Derivation: a motion of the full wing
+with u(R x) = s R u(x) (s = +1 symmetric, s = -1 antisymmetric; the heave of a flat wing
+is then even or odd in y) gives at the image of a downwash point the normal wash
+n'.u'(R x) = (R n).(s R u) = s n.u: the image's wash is s times the original's, for any
+dihedral. The full mirrored system [[A_hh, A_hi], [A_ih, A_ii]] maps to itself under the
+mirror (A_ii = A_hh, A_ih = A_hi panel for panel), so its solution has the image pressures
+cp' = s cp, and (A_hh + s A_hi) cp = w. For a planar wing this is how it is evaluated
+(A_hi by a second n x n influence matrix, half wing's receiving points, image panels
+sending; see ``_grids``); with dihedral PanelAero's kernels cannot form A_hi alone (they
+take the receiving panel's normal from the sending list), so the full mirrored wing is
+solved with the wash [w; s w]. (PanelAero's own ``mirror_aerogrid_xz`` flips the image
+normals instead; its DLM kernel takes the panel dihedral from arcsin of the normal's
+sine, which cannot see that flip, and a test here found its unsteady increment
 inconsistent with its VLM part for such images.)
 
 Spline to the interface (rigid chordwise sections). Every spanwise column of panels is one
@@ -30,9 +42,8 @@ with the transposed displacement map (virtual work): lift ``sum F_p`` and moment
 
 (A_jj = PanelAero's downwash-from-pressure matrix, -A_jj^-1 = Q_jj), evaluated by one
 complex solve per k with the 2 n_strip interface columns as right-hand sides. For a
-planar mirrored wing the image enters as a second n x n influence matrix (half wing's
-receiving points, image panels sending; see ``_grids``), half the kernel work of the full
-mirrored wing.
+planar mirrored wing the image enters as the second n x n influence matrix above, half
+the kernel work of the full mirrored wing.
 
 State space: Q(k) tabulated at ``reduced_frequencies`` (k = 0 included, matched exactly)
 is fitted by :func:`casflutter.aero.rfa.fit_roger` with ``lags`` lag roots (or Karpel's
@@ -54,7 +65,10 @@ from casflutter.aero.rfa import RationalFit, default_lags, fit_minimum_state, fi
 from casflutter.errors import CaseError
 
 __all__ = ["DoubletLattice", "DEFAULT_REDUCED_FREQUENCIES", "reduced_frequency_grid",
-           "panelaero_modules"]
+           "panelaero_modules", "IMAGE_SYMMETRIES"]
+
+#: centre-plane images: none, or the symmetric / antisymmetric motion of the mirrored wing
+IMAGE_SYMMETRIES = ("none", "symmetric", "antisymmetric")
 
 #: ten reduced frequencies k = omega L / U (L the mean semichord), k = 0 the VLM
 DEFAULT_REDUCED_FREQUENCIES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0, 1.3)
@@ -88,7 +102,8 @@ class DoubletLattice:
     ``lags`` a number of lag roots (spread by :func:`~casflutter.aero.rfa.default_lags`
     over the tabulated k) or the roots themselves; ``rfa`` "roger" (``lags`` x n_if lag
     states) or "minimum_state" (Karpel: ``lags`` lag states in all); ``constrain`` an
-    optional second reduced frequency of the table matched exactly (Roger only).
+    optional second reduced frequency of the table matched exactly (Roger only);
+    ``symmetry`` the centre-plane image, one of :data:`IMAGE_SYMMETRIES`.
     """
 
     semispan: float
@@ -103,7 +118,7 @@ class DoubletLattice:
     lags: object = 4
     constrain: float | None = None
     rfa: str = "roger"
-    symmetric: bool = True
+    symmetry: str = "symmetric"
     kernel: str = "parabolic"
     ref_length: float | None = None
     supports_route3: bool = field(default=False, init=False)
@@ -122,7 +137,15 @@ class DoubletLattice:
             raise ValueError(f"rfa must be 'roger' or 'minimum_state', not {self.rfa!r}")
         if self.rfa == "minimum_state" and self.constrain is not None:
             raise ValueError("a constrained second reduced frequency needs rfa='roger'")
+        if self.symmetry not in IMAGE_SYMMETRIES:
+            raise ValueError(f"symmetry must be one of {IMAGE_SYMMETRIES}, "
+                             f"not {self.symmetry!r}")
         object.__setattr__(self, "_cache", {"Q": {}, "fit": {}})
+
+    @property
+    def image_sign(self) -> float:
+        """s of the image: +1 symmetric, -1 antisymmetric, 0 no image."""
+        return {"none": 0.0, "symmetric": 1.0, "antisymmetric": -1.0}[self.symmetry]
 
     # -- geometry -------------------------------------------------------------------
     def _edges(self):
@@ -218,14 +241,14 @@ class DoubletLattice:
     # -- aerodynamics ---------------------------------------------------------------
     def _grids(self):
         """The grids PanelAero evaluates: ``[grid]`` whose AIC is solved with the wash
-        as it is (no image, or the mirrored wing in full when it has dihedral), or, for
-        a planar mirrored wing, ``[half, cross]``: the half wing and a grid whose receiving
-        points are the half wing's while its sending panels are the images. Then
-        A_jj = A(half) + A(cross) acts on the half wing's pressures (the image carries
-        the same pressures, panel for panel): half the kernel evaluations of the full
-        mirrored wing. Exact only when every normal is (0, 0, 1): the kernels take the
+        as it is (no image), or with the wash [w; s w] (the mirrored wing in full, when it
+        has dihedral), or, for a planar mirrored wing, ``[half, cross]``: the half wing and
+        a grid whose receiving points are the half wing's while its sending panels are the
+        images. Then A_jj = A(half) + s A(cross) acts on the half wing's pressures (the
+        image carries s times them, panel for panel): half the kernel evaluations of the
+        full mirrored wing. Exact only when every normal is (0, 0, 1): the kernels take the
         receiving panel's normal and dihedral from the sending list's row."""
-        if not self.symmetric:
+        if self.symmetry == "none":
             return [self.aerogrid()]
         if self.dihedral_deg != 0.0:
             return [self.aerogrid(mirrored=True)]
@@ -250,15 +273,17 @@ class DoubletLattice:
         grids, A_vlm = self._steady_aic(mach)
         L = float(self.ref_length)
         A_jj = np.zeros(A_vlm[0].shape, complex)
-        for grid, A in zip(grids, A_vlm):
-            A_jj += A
+        # the cross grid (second of a planar image) carries the image sign s
+        for sign, grid, A in zip((1.0, self.image_sign), grids, A_vlm):
+            A_jj += sign * A
             if k != 0.0:
-                A_jj += DLM.calc_Ajj(aerogrid=copy.deepcopy(grid), Ma=mach, k=k / L,
-                                     method=self.kernel)
+                A_jj += sign * DLM.calc_Ajj(aerogrid=copy.deepcopy(grid), Ma=mach,
+                                            k=k / L, method=self.kernel)
         W0, W1, S, area = self._spline()
         wash = W0 + 1j * k * W1
         if A_jj.shape[0] == 2 * W0.shape[0]:
-            wash = np.vstack([wash, wash])          # symmetric motion, mirrored normals up
+            # full mirrored wing (dihedral): the image's wash is s times the original's
+            wash = np.vstack([wash, self.image_sign * wash])
         cp = -np.linalg.solve(A_jj, wash)[: W0.shape[0]]
         return (S.T @ (area[:, None] * cp)) / L**2
 

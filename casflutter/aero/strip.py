@@ -16,6 +16,10 @@ mass) lift and moment are Theodorsen's. Prandtl–Glauert compressibility and a 
 factor scale the circulatory lift slope. The model is linear and has no steady dependence
 on the structure, so it supports routes 1 and 1+2 only. ``frequency_response`` gives the
 same model with the exact C(k) at harmonic motion (the p-k cross-check's input).
+
+Centre-plane symmetry: strips do not interact spanwise, so the same Q serves a symmetric
+and an antisymmetric half model (no image to mirror); nothing refuses either. (Case files
+pair plates with the doublet lattice only, for the plate's outline, not for symmetry.)
 """
 
 from __future__ import annotations
