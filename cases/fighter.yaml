@@ -43,7 +43,7 @@ structure:
     pylon: {end: 0.60, E: 7.0e10, density: 2800.0, thickness: 0.045}
     tip:   {end: 1.00, E: 7.0e10, density: 2800.0, thickness: 0.030}
   clamped: none
-  symmetry: symmetric
+  symmetry: antisymmetric
   points:
     pylon: {x: 3.15, y: 2.48, z: -0.60}
     store: {x: 3.15, y: 2.48, z: -0.60}
@@ -67,6 +67,7 @@ aero:
   lags: 4
   k_max: 1.5
   frequencies: 12
+  symmetry: antisymmetric
 
 flight:
   mach: 0.85

@@ -182,6 +182,32 @@ def test_symmetric_and_antisymmetric_halves_give_the_full_spectrum():
     assert abs(sym[0] / anti[0] - 1) > 1e-2
 
 
+def test_half_model_symmetry_is_the_parity_of_the_full_models_heave():
+    """The sense of each half model: the full model's modes whose heave w is even in y
+    (w(x, -y) = w(x, y)) are the symmetric half model's, those with odd w the
+    antisymmetric one's (u = w = theta_y = 0 on y = 0); the union test alone cannot tell a
+    swapped pair of conditions."""
+    k = 12
+    full = _model(True)
+    K, M = full.sparse_matrices()
+    lam, vec = spla.eigsh(K, k, M, sigma=0, which="LM", tol=1e-14)
+    order = np.argsort(lam)
+    lam, vec = lam[order], vec[:, order]
+    n = full.mesh.n_nodes
+    w = (full.transformation() @ vec).reshape(full.n_nodes, 6, k)[:n, 2]
+    nodes = full.mesh.nodes
+    mirror = np.array([full.mesh.nearest_node((x, -y)) for x, y in nodes])
+    np.testing.assert_allclose(nodes[mirror], nodes * [1.0, -1.0], atol=1e-12)
+    parity = np.einsum("nk,nk->k", w[mirror], w) / np.einsum("nk,nk->k", w, w)
+    assert np.all(np.abs(np.abs(parity) - 1.0) < 1e-6)
+    sym = _sparse_modes(_model(False, "symmetric"), k)
+    anti = _sparse_modes(_model(False, "antisymmetric"), k)
+    even, odd = lam[parity > 0], lam[parity < 0]
+    assert even.size >= 4 and odd.size >= 4
+    np.testing.assert_allclose(even, sym[:even.size], rtol=1e-8)
+    np.testing.assert_allclose(odd, anti[:odd.size], rtol=1e-8)
+
+
 def test_rigid_link_is_a_transformation_and_springs_are_parameters():
     """The pylon point moves rigidly with its wing nodes (u_d = u_i + theta_i x r, exact
     in every mode), K is exactly affine in a spring parameter, and a massless free point
