@@ -633,3 +633,35 @@ def test_plate_and_equivalent_beam_flutter_alike_on_the_dlm():
         tracked = track_case(model)
         onsets.append([c.value for c in tracked.crossings if c.kind == "onset"][0])
     assert onsets[0] == pytest.approx(onsets[1], rel=1e-2)
+
+
+def test_fighter_cases_differ_only_in_their_symmetry():
+    """cases/fighter.yaml (antisymmetric) and fighter_symmetric.yaml are one wing: the same
+    keys but for the two symmetry keys, the name, description and output directory."""
+    import yaml
+
+    from casflutter.case import _Loader, load_case
+
+    anti, sym = (yaml.load(open(f"cases/{name}.yaml"), Loader=_Loader)  # noqa: S506
+                 for name in ("fighter", "fighter_symmetric"))
+    for data, symmetry in ((anti, "antisymmetric"), (sym, "symmetric")):
+        assert data["structure"].pop("symmetry") == data["aero"].pop("symmetry") == symmetry
+        for key in ("name", "description"):
+            data.pop(key)
+        data["analyses"].pop("output")
+    assert anti == sym
+    assert load_case("cases/fighter.yaml").structure.symmetry == "antisymmetric"
+
+
+def test_fighter_antisymmetric_flutter_altitude():
+    """`casflutter flutter cases/fighter.yaml`: the antisymmetric half model on the DLM with
+    the anti-mirrored image flutters at 3.654 km in mode 2 (store pitch with the first wing
+    torsion; representative structure, docs/validation.md). Regression, +-20 m."""
+    from casflutter.api import build_model, flutter_case, track_case
+
+    model = build_model("cases/fighter.yaml")
+    assert model.aero.symmetry == model.structural.symmetry == "antisymmetric"
+    points = [p for p in flutter_case(model, track_case(model)) if p.success]
+    assert len(points) == 1
+    assert points[0].mode == 2 and points[0].value == pytest.approx(3.6544, abs=0.02)
+    assert points[0].frequency / (2 * np.pi) == pytest.approx(5.2415, rel=1e-3)
