@@ -122,7 +122,7 @@ def main(argv=None):
     ap.add_argument("--out", default=str(ROOT / "studies" / "out" / "fighter"))
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--alphas", type=float, nargs="+", default=[0.5],
-                    help="fuzzy levels below 1 (alpha 0 is the +-3 sigma box, run anyway)")
+                    help="fuzzy levels below 1 (the alpha = 0 cut is the box interval, computed anyway)")
     ap.add_argument("--multistart", type=int, default=1,
                     help="IPOPT starts per bound (1: from the linearised worst case)")
     ap.add_argument("--no-fuzzy", action="store_true",
