@@ -182,6 +182,32 @@ def test_symmetric_and_antisymmetric_halves_give_the_full_spectrum():
     assert abs(sym[0] / anti[0] - 1) > 1e-2
 
 
+def test_half_model_symmetry_is_the_parity_of_the_full_models_heave():
+    """The sense of each half model: the full model's modes whose heave w is even in y
+    (w(x, -y) = w(x, y)) are the symmetric half model's, those with odd w the
+    antisymmetric one's (u = w = theta_y = 0 on y = 0); the union test alone cannot tell a
+    swapped pair of conditions."""
+    k = 12
+    full = _model(True)
+    K, M = full.sparse_matrices()
+    lam, vec = spla.eigsh(K, k, M, sigma=0, which="LM", tol=1e-14)
+    order = np.argsort(lam)
+    lam, vec = lam[order], vec[:, order]
+    n = full.mesh.n_nodes
+    w = (full.transformation() @ vec).reshape(full.n_nodes, 6, k)[:n, 2]
+    nodes = full.mesh.nodes
+    mirror = np.array([full.mesh.nearest_node((x, -y)) for x, y in nodes])
+    np.testing.assert_allclose(nodes[mirror], nodes * [1.0, -1.0], atol=1e-12)
+    parity = np.einsum("nk,nk->k", w[mirror], w) / np.einsum("nk,nk->k", w, w)
+    assert np.all(np.abs(np.abs(parity) - 1.0) < 1e-6)
+    sym = _sparse_modes(_model(False, "symmetric"), k)
+    anti = _sparse_modes(_model(False, "antisymmetric"), k)
+    even, odd = lam[parity > 0], lam[parity < 0]
+    assert even.size >= 4 and odd.size >= 4
+    np.testing.assert_allclose(even, sym[:even.size], rtol=1e-8)
+    np.testing.assert_allclose(odd, anti[:odd.size], rtol=1e-8)
+
+
 def test_rigid_link_is_a_transformation_and_springs_are_parameters():
     """The pylon point moves rigidly with its wing nodes (u_d = u_i + theta_i x r, exact
     in every mode), K is exactly affine in a spring parameter, and a massless free point
@@ -408,7 +434,9 @@ def test_plate_case_parameters_and_model():
     ({"structure__planform__kink": 0.5, "structure__planform__kink_chord": 1.2},
      "structure.planform.kink", "no kink"),
     ({"aero__taper": 0.5}, "aero.taper", "must match the plate planform"),
-    ({"structure__symmetry": "antisymmetric"}, "structure.symmetry", "anti-mirrored"),
+    ({"structure__symmetry": "antisymmetric"}, "aero.symmetry", "must be antisymmetric"),
+    ({"structure__symmetry": "symmetric", "aero__symmetry": "none"}, "aero.symmetry",
+     "must be symmetric for the symmetric half model"),
     ({"structure__springs__store__krq": 1.0}, "structure.springs.store.krq", "did you mean"),
     ({"uncertain": [{"parameter": "regions.root.E", "distribution": "uniform",
                      "lower": 1.0, "upper": 2e10}]}, "uncertain[0].lower", "bound of"),
@@ -605,3 +633,35 @@ def test_plate_and_equivalent_beam_flutter_alike_on_the_dlm():
         tracked = track_case(model)
         onsets.append([c.value for c in tracked.crossings if c.kind == "onset"][0])
     assert onsets[0] == pytest.approx(onsets[1], rel=1e-2)
+
+
+def test_fighter_cases_differ_only_in_their_symmetry():
+    """cases/fighter.yaml (antisymmetric) and fighter_symmetric.yaml are one wing: the same
+    keys but for the two symmetry keys, the name, description and output directory."""
+    import yaml
+
+    from casflutter.case import _Loader, load_case
+
+    anti, sym = (yaml.load(open(f"cases/{name}.yaml"), Loader=_Loader)  # noqa: S506
+                 for name in ("fighter", "fighter_symmetric"))
+    for data, symmetry in ((anti, "antisymmetric"), (sym, "symmetric")):
+        assert data["structure"].pop("symmetry") == data["aero"].pop("symmetry") == symmetry
+        for key in ("name", "description"):
+            data.pop(key)
+        data["analyses"].pop("output")
+    assert anti == sym
+    assert load_case("cases/fighter.yaml").structure.symmetry == "antisymmetric"
+
+
+def test_fighter_antisymmetric_flutter_altitude():
+    """`casflutter flutter cases/fighter.yaml`: the antisymmetric half model on the DLM with
+    the anti-mirrored image flutters at 3.654 km in mode 2 (store pitch with the first wing
+    torsion; representative structure, docs/validation.md). Regression, +-20 m."""
+    from casflutter.api import build_model, flutter_case, track_case
+
+    model = build_model("cases/fighter.yaml")
+    assert model.aero.symmetry == model.structural.symmetry == "antisymmetric"
+    points = [p for p in flutter_case(model, track_case(model)) if p.success]
+    assert len(points) == 1
+    assert points[0].mode == 2 and points[0].value == pytest.approx(3.6544, abs=0.02)
+    assert points[0].frequency / (2 * np.pi) == pytest.approx(5.2415, rel=1e-3)
