@@ -407,11 +407,14 @@ class KrylovSolver:
     name = "krylov"
 
     def __init__(self, matrix, preconditioner, *, rtol=DEFAULT_RTOL, restart=60,
-                 maxiter=600, counter: KrylovCounter | None = None, block: int = 8):
+                 maxiter=1500, counter: KrylovCounter | None = None, block: int = 8):
         self._a = sp.csr_matrix(matrix)
         self._at = None
         self.preconditioner = preconditioner
         self.rtol, self.restart, self.maxiter = float(rtol), int(restart), int(maxiter)
+        # maxiter: the coarse 3D Euler resolvent takes ~174 iterations per right-hand side
+        # and its higher modal-series terms (R^k B) up to ~600 (measured,
+        # benchmarks/krylov_block.py and the M 0.5 Hopf), so 600 failed at 2.7e-10
         self.counter = KrylovCounter() if counter is None else counter
         #: right-hand sides iterated together (:func:`fgmres_block`); memory 2 (restart + 1)
         #: n * block values for the bases

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from casflutter.errors import handle_failure
+from casflutter.errors import ConvergenceError, handle_failure
 from casflutter.flight import flight_parameter_expressions
 from casflutter.results import EigenSolution, FlutterPoint
 from casflutter.stability.residual import SchurResidual
@@ -221,6 +221,8 @@ def _newton_series(problem, x0, par, *, tol, shift: complex, terms: int = 4,
             series = system.resolvent.projected_series(lam, phi_if, terms)
     except ValueError as exc:  # the flight parameter left its range (e.g. altitude)
         return x, False, history or [float("inf")], iterations, str(exc)
+    except ConvergenceError as exc:  # a linear solve of the series or the check failed
+        return x, False, history or [float("inf")], iterations, f"linear solve: {exc}"
     return x, False, history, iterations, f"exact residual after {max_shifts} series shifts"
 
 
