@@ -106,15 +106,13 @@ def run_set(model, flight, mode, name, uset, n_validation, degrees, seed):
     mc["se_mean"] = mc["std"] / sqrt(n)
     mc["se_std"] = mc["std"] / sqrt(2 * (n - 1))
     rows = []
-    means = np.array([p.mean for p in uset.parameters])
-    stds = np.array([p.std for p in uset.parameters])
     for degree in degrees:
         terms = comb(uset.size + degree, degree)
         n_train = training_size(terms)
         theta_t = sobol_normal_design(uset, n_train, seed + 1)
         values_t, train_wall = evaluate(ctx, theta_t)
         t0 = time.perf_counter()
-        pce = PolynomialChaos(means, stds, degree).fit(theta_t, values_t)
+        pce = PolynomialChaos(uset.mean, uset.std, degree).fit(theta_t, values_t)
         predicted = pce(theta_v)
         fit_wall = time.perf_counter() - t0
         err = predicted - truth

@@ -113,9 +113,7 @@ def sobol_normal_design(uset: UncertainSet, n: int, seed: int) -> np.ndarray:
         raise ValueError(f"Sobol' design size must be a power of two, not {n}")
     u = qmc.Sobol(d=uset.size, scramble=True, seed=np.random.default_rng(seed)).random_base2(m)
     u = np.clip(u, 1e-12, 1 - 1e-12)
-    means = np.array([p.mean for p in uset.parameters])
-    stds = np.array([p.std for p in uset.parameters])
-    return means + stds * ndtri(u)
+    return uset.mean + uset.std * ndtri(u)
 
 
 @dataclass(frozen=True)
@@ -191,9 +189,7 @@ def polynomial_chaos(model, uset: UncertainSet, degree: int, *, route="2",
     mc = monte_carlo(model, uset, n, route=route, quantity=quantity, seed=seed,
                      method="sobol-pce", flight=flight, mode=mode, ctx=ctx, design=design)
     ok = mc.converged
-    means = np.array([p.mean for p in uset.parameters])
-    stds = np.array([p.std for p in uset.parameters])
-    pce = PolynomialChaos(means, stds, int(degree))
+    pce = PolynomialChaos(uset.mean, uset.std, int(degree))
     common = dict(quantity=quantity, route=mc.route, mode=int(mode), names=uset.names,
                   degree=int(degree), terms=terms, n_train=n, n_failed=int(n - ok.sum()),
                   indices=pce.indices, seed=int(seed), speed=mc.speed, density=mc.density)
