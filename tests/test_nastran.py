@@ -438,33 +438,16 @@ def test_small_field_cards_map_to_the_spec(tmp_path):
     assert normal_modes(structure, None, 4).omega[0] > 0
 
 
-def test_every_parameter_kind_against_finite_differences():
+def test_every_parameter_kind_against_finite_differences(check_frequency_derivatives):
     """d omega / d theta of the mode map for each kind of named field on the all-cards
     frame, including the Timoshenko coefficients E I/(1 + Phi(E, G, A, I)) of a sheared
     PBAR, against central differences of eigen-solves."""
-    import casadi as ca
-
     names = ["E of MAT1 1", "G of MAT1 1", "rho of MAT1 1", "A of PBAR 1", "I1 of PBAR 1",
              "J of PBAR 1", "nsm of PBEAM 2", "nsi of PBEAM 2", "nsm of PBARL 3",
              "mass of CONM2 11", "X2 of CONM2 11", "X3 of CONM2 11", "K of CELAS2 21",
              "K3 of CBUSH 31"]
     model = FrameModel(_all_cards_spec(), parameters_wanted=dict.fromkeys(names))
-    structure = model.structure()
-    theta = structure.pack()
-    basis = normal_modes(structure, theta, 5)
-    fn = ModeMap(structure, basis).function()
-    x = fn.mx_in(0)
-    jac = np.asarray(ca.Function("j", [x], [ca.jacobian(fn(x)[0], x)])(theta))
-    for i, name in enumerate(names):
-        scale = abs(theta[i]) or 1.0          # a zero nominal (PBARL NSM) steps by 1e-4
-        h = 1e-4 * scale
-        up, dn = theta.copy(), theta.copy()
-        up[i] += h
-        dn[i] -= h
-        fd = (normal_modes(structure, up, 5, reference=basis).omega
-              - normal_modes(structure, dn, 5, reference=basis).omega) / (2 * h)
-        assert np.allclose(jac[:, i] * scale, fd * scale, rtol=1e-5,
-                           atol=1e-8 * basis.omega.max()), name
+    check_frequency_derivatives(model.structure(), names)
 
 
 def test_bdf_command_writes_the_beam(tmp_path, capsys):

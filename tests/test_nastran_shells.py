@@ -20,7 +20,7 @@ from casflutter.io.nastran import (Bar, Mat8, Material, NastranSpec, Section, Sh
                                    ShellProperty, write_bdf)
 from casflutter.structure.connections import LumpedMass, RigidLink, Spring6
 from casflutter.structure.frame import FrameModel, plate_to_spec
-from casflutter.structure.modes import ModeMap, normal_modes
+from casflutter.structure.modes import normal_modes
 from casflutter.structure.plate import (Planform, PlateMesh, PlateModel, PlatePoint,
                                         PlateRegion, mesh_planform)
 from casflutter.structure.shell import Material as ShellMaterial
@@ -102,11 +102,9 @@ def test_shells_in_a_rotated_plane_keep_their_frequencies():
     assert np.allclose(a, b, rtol=1e-8, atol=0)
 
 
-def test_shell_parameters_against_finite_differences():
+def test_shell_parameters_against_finite_differences(check_frequency_derivatives):
     """d omega / d theta of E, rho (MAT1), E1, rho (MAT8), T, nsm (PSHELL) on the mixed
     bar-and-shell model: the mode map's derivatives against central differences."""
-    import casadi as ca
-
     plate = _plate()
     spec = plate_to_spec(plate)
     # a bar between two mid-chord grids of the first span stations, sharing shell grids
@@ -123,21 +121,7 @@ def test_shell_parameters_against_finite_differences():
     names = ["E of MAT1 1", "rho of MAT1 1", "E1 of MAT8 2", "rho of MAT8 2",
              "T of PSHELL 1", "T of PSHELL 2", "nsm of PSHELL 1", "E of MAT1 9"]
     model = FrameModel(spec, parameters_wanted=dict.fromkeys(names))
-    structure = model.structure()
-    theta = structure.pack()
-    basis = normal_modes(structure, theta, 5)
-    fn = ModeMap(structure, basis).function()
-    x = fn.mx_in(0)
-    jac = np.asarray(ca.Function("j", [x], [ca.jacobian(fn(x)[0], x)])(theta))
-    for i, name in enumerate(names):
-        h = 1e-4 * theta[i]
-        up, dn = theta.copy(), theta.copy()
-        up[i] += h
-        dn[i] -= h
-        fd = (normal_modes(structure, up, 5, reference=basis).omega
-              - normal_modes(structure, dn, 5, reference=basis).omega) / (2 * h)
-        assert np.allclose(jac[:, i] * theta[i], fd * theta[i], rtol=1e-5,
-                           atol=1e-8 * basis.omega.max()), name
+    check_frequency_derivatives(model.structure(), names)
 
 
 def _square(**shell):
