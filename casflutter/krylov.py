@@ -154,7 +154,9 @@ def _ilu_kernels():
         return w
 
     # the same sweeps on k right-hand sides at once (b: (n, k) C-contiguous): one pass over
-    # the factor for all of them
+    # the factor for all of them. The single-vector sweeps above stay: with k = 1 these
+    # measured 1.5-1.6x slower (tiny 3D operator), and the steady Newton-Krylov steps
+    # apply the preconditioner to one vector at a time
     @nb.njit(cache=True)
     def solve_n_block(indptr, indices, data, diag, b):
         n, k = b.shape

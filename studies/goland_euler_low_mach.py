@@ -79,8 +79,7 @@ def main(argv=None):
         t0 = time.perf_counter()
         strip = _onset(build_model(_case({"model": "strip", "strips": 20, "compressibility": "prandtl_glauert"})))
         rows.append(_row("strip theory (Prandtl-Glauert)", strip, time.perf_counter() - t0))
-    mapping = read_case_mapping(CASE)
-    aero = dict(mapping["aero"], level=args.level, symmetry=args.symmetry)
+    aero = dict(read_case_mapping(CASE)["aero"], level=args.level, symmetry=args.symmetry)
     t0 = time.perf_counter()
     model = build_model(_case(aero))
     t_build = time.perf_counter() - t0

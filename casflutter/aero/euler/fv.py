@@ -287,10 +287,14 @@ class FiniteVolume:
                                sg * vS[fs.face, None], S[aux], vS[aux, None]], axis=1)
 
     def face_fluxes(self, w, mach, alpha_deg, X=None, Xd=None, *, order=None, jac=False,
-                    circulation: float = 0.0, kinds=None):
+                    circulation: float = 0.0, kinds=None, antisymmetric: bool = False):
         """Per-kind face fluxes (and kernel Jacobians (n, n_in, n_var) if ``jac``), for
-        ``kinds`` (default all)."""
+        ``kinds`` (default all); ``antisymmetric``: the Jacobians of the
+        :attr:`symmetry_faces` are the anti-mirrored ones (see :meth:`jacobian`)."""
         order = order or self.opts.order
+        if antisymmetric and not self.symmetry_faces:
+            raise ValueError("antisymmetric perturbations need a symmetry plane; this grid "
+                             "has none")
         S, vS = self.geometry(X, Xd)
         out = {}
         for kind, fs in self.sets.items():
@@ -302,8 +306,15 @@ class FiniteVolume:
             else:
                 pk = np.zeros((fs.face.size, self.nv))
             res = self._kernel(kind, order, jac)(xin, pk)
-            out[kind] = ((res[0], res[1].reshape(-1, n_inputs(self.ndim), self.nv)) if jac
-                         else (res[0], None))
+            if not jac:
+                out[kind] = (res[0], None)
+                continue
+            J = res[1].reshape(-1, n_inputs(self.ndim), self.nv)
+            mask = self.symmetry_faces.get(kind) if antisymmetric else None
+            if mask is not None:
+                J[mask] = self._kernel(kind, order, True, antisymmetric=True)(
+                    xin[mask], pk[mask])[1].reshape(-1, n_inputs(self.ndim), self.nv)
+            out[kind] = (res[0], J)
         return out
 
     def _scatter(self, per_kind) -> np.ndarray:
@@ -333,22 +344,8 @@ class FiniteVolume:
         """
         nv = self.nv
         w = np.asarray(w, dtype=float).reshape(self.n_cells, nv)
-        order = order or self.opts.order
         ff = self.face_fluxes(w, mach, alpha_deg, X, Xd, order=order, jac=True,
-                              circulation=circulation)
-        if antisymmetric:
-            if not self.symmetry_faces:
-                raise ValueError("antisymmetric perturbations need a symmetry plane; this "
-                                 "grid has none")
-            S, vS = self.geometry(X, Xd)
-            for kind, mask in self.symmetry_faces.items():
-                fs = self.sets[kind]
-                xin = self._inputs(fs, w, S, vS)[mask]
-                res = self._kernel(kind, order, True, antisymmetric=True)(
-                    xin, np.zeros((xin.shape[0], nv)))
-                Jk = ff[kind][1].copy()
-                Jk[mask] = res[1].reshape(-1, n_inputs(self.ndim), nv)
-                ff[kind] = (ff[kind][0], Jk)
+                              circulation=circulation, antisymmetric=antisymmetric)
         pos_all, val_all = [], []
         for kind in self.sets:
             Jk = ff[kind][1]                      # (n, n_in, n_var): [face, input, output]
