@@ -128,7 +128,8 @@ class AeroOperators:
 
 @runtime_checkable
 class AeroModel(Protocol):
-    """What every aerodynamic model provides."""
+    """What every aerodynamic model provides (optionally also ``route3_refusal``: the
+    reason route 3 is not available for this instance, which the route check reports)."""
 
     interface: Interface
     supports_route3: bool

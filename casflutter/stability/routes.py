@@ -164,11 +164,8 @@ class _Route3(Route):
     def check(self, model) -> None:
         _check_structure(self, model)
         aero = model.aero
-        if getattr(aero, "symmetry", None) == "antisymmetric":
-            raise RouteNotAvailableError(
-                "route 1+2+3: an antisymmetric half model has no static aeroelastic "
-                "equilibrium of its own (the symmetric steady load does no work on "
-                "antisymmetric motion; use the symmetric model for the static shape)")
+        if getattr(aero, "route3_refusal", None):
+            raise RouteNotAvailableError(f"route 1+2+3: {aero.route3_refusal}")
         if not getattr(aero, "supports_route3", False):
             kind = type(aero).__name__
             what = "strip theory" if "Strip" in kind else f"aero model {kind}"

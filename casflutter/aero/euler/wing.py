@@ -105,6 +105,12 @@ class EulerWing:
                             f"{symmetry!r}")
         self.symmetry = symmetry
         self.supports_route3 = symmetry == "symmetric"
+        #: why route 3 is not available (read by the route check), or None
+        self.route3_refusal = (None if self.supports_route3 else
+                               "an antisymmetric half model has no static aeroelastic "
+                               "equilibrium of its own (the symmetric steady load does no "
+                               "work on antisymmetric motion; use the symmetric model for "
+                               "the static shape)")
         self.semispan, self.root_chord = float(semispan), float(root_chord)
         self.semichord = 0.5 * self.root_chord
         self.ea_fraction = float(ea_fraction)
