@@ -16,7 +16,8 @@ about the spanwise line through ``x_le + twist_axis * c`` on the chord line
 
 Topology (O-H). Every k-surface holds a 2D O-grid like
 :func:`casflutter.aero.euler.grid.make_ogrid` (cubic Hermite radial lines leaving the wall
-along the section normal, no smoothing sweeps): ``i`` wraps around the section (``i = 0``
+along the section normal, or on a concave section along the monotone fit described below;
+no smoothing sweeps): ``i`` wraps around the section (``i = 0``
 the trailing edge, then the *upper* surface, the leading edge at ``i = ni_c/2``, the lower
 surface; the reverse of the 2D order, so that (i, j, k) is right-handed with k along +y),
 ``j`` from the wall (``j = 0``) to the far-field circle. The node array stores the periodic
@@ -38,6 +39,27 @@ relax towards milder distributions at the far-field plane, where the slit is no 
 Sections are in y = const planes, so on a swept wing the grid lines leave the wall at up
 to the sweep angle from the 3D surface normal, and on the cap (whose surface faces
 spanwise) at up to ~80 deg: the quality report gives the wall orthogonality per patch.
+
+Concave and cambered sections. A radial line leaves the wall with the tangent R times its
+wall direction, so it runs nearly straight for about a root chord whatever the local
+chord. Over a concave stretch of the wall the section normals converge and lines along
+them cross at about the local radius of curvature, which shrinks with the chord: on the
+NASA SC(2)-0714 (``cases/data/sections/sc20714.dat``) the normal angle drops by 29.5 deg
+from x ~ 0.74 on the lower surface to the trailing edge, and its lines crossed within the
+section planes: on a rectangular wing, and on a 0.3-taper wing in every plane from the
+root out, beyond the tip too (the tip section's lines carried through the cap and along
+the slit). So the lines leave along the normals only where the normal angle, taken
+around the section from the trailing-edge bisector, never drops by more than
+2 ``_CONCAVE_TOL_DEG``; otherwise along its least-squares non-decreasing fit
+(:func:`_wall_directions`): no two lines converge at the wall, at the cost of wall
+orthogonality where the fit pools the drop (SC(2)-0714: the lower surface aft of 30 %
+chord, up to 17.7 deg at the trailing edge; elsewhere < 0.2 deg, the interpolation
+wiggles). The symmetric sections (parabolic, NACA 4-digit and 6A, the ONERA D file) drop
+by 0.06 deg or less and keep their normals, so their grids are unchanged bit for bit.
+Camber needs nothing else: the cap closes a section onto the line z = 0 of the unit
+section (z scaled by f) like a symmetric one. The thickness form's normals (camber
+removed) are no cure: the SC(2)-0714 thickness form is itself concave aft (a 9.7 deg
+drop) and folds the tapered wing the same way.
 
 Cells, faces and ids. ``nodes`` (ni, nj, nk, 3) with ni = ni_c + 1 etc.; cells
 (ni_c, nj_c, nk_c) with cell ``(i, j, k)`` between nodes i..i+1, j..j+1, k..k+1 and flat id
@@ -133,6 +155,14 @@ def _fan_weight(s):
 # Step in the surface parameter for the wall-normal direction (a level-independent
 # pointwise difference, so nesting is kept; small against the finest spacing 2 pi / 512).
 _NORMAL_STEP = 1e-4
+# Fixed sample of the surface parameter on which the wall directions' monotone fit is
+# taken (not the level's nodes: the fit must not depend on the level, or levels would not
+# nest).
+_ENVELOPE_SAMPLES = 4096
+# Sections whose normal angle never drops by more than twice this (deg) keep their own
+# normals: the interpolation wiggles of tabulated sections (0.06 deg on the ONERA D file,
+# 0.04 deg on the straight aft part of naca64a010) fold nothing and are left bit for bit.
+_CONCAVE_TOL_DEG = 0.25
 
 
 # --------------------------------------------------------------------------- sections
@@ -277,6 +307,51 @@ def _unit_normals(zu, zl, frac):
     t = a / np.linalg.norm(a, axis=0) + b / np.linalg.norm(b, axis=0)
     t /= np.linalg.norm(t, axis=0)
     return t[1], -t[0]
+
+
+def _isotonic(v):
+    """Least-squares non-decreasing fit to ``v`` (pool adjacent violators, equal
+    weights): runs of ``v`` that drop are pooled into blocks at their mean."""
+    means, sizes = [], []
+    for a in v:
+        means.append(float(a))
+        sizes.append(1)
+        while len(means) > 1 and means[-2] > means[-1]:
+            n = sizes[-2] + sizes[-1]
+            means[-2] = (means[-2] * sizes[-2] + means[-1] * sizes[-1]) / n
+            sizes[-2] = n
+            means.pop()
+            sizes.pop()
+    return np.repeat(means, sizes)
+
+
+def _wall_directions(zu, zl, frac):
+    """Unit directions (nx, nz) in which the radial lines leave the unit section at
+    ``frac``: the section normals, or where the section is concave a monotone fit to
+    them (module docstring, "Concave and cambered sections").
+
+    Around a convex section the normal angle runs up by 2 pi from the trailing-edge
+    bisector; over a concave stretch it drops, and lines along those normals converge.
+    If it drops anywhere by more than 2 _CONCAVE_TOL_DEG on a fixed sample of
+    _ENVELOPE_SAMPLES points, the angle is replaced by its least-squares non-decreasing
+    fit on that sample (the drop and its surroundings pooled at their mean angle, the rest
+    unchanged); between samples the point's own angle is clipped to the fit at the two
+    neighbouring samples, which gives the fit itself on the sample and keeps the angles
+    ordered. A pointwise function of ``frac``, so the levels still nest.
+    """
+    nx, nz = _unit_normals(zu, zl, frac)
+    fd = np.arange(_ENVELOPE_SAMPLES) / _ENVELOPE_SAMPLES
+    dx, dz = _unit_normals(zu, zl, fd)
+    th_d = np.unwrap(np.arctan2(dz, dx))          # from the trailing-edge bisector up
+    drop = np.maximum.accumulate(th_d) - np.minimum.accumulate(th_d[::-1])[::-1]
+    if np.degrees(float(drop.max())) <= 2.0 * _CONCAVE_TOL_DEG:
+        return nx, nz
+    fit = np.append(_isotonic(th_d), np.inf)
+    j = np.searchsorted(fd, frac, side="right") - 1   # the sample at or before frac
+    th = np.arctan2(nz, nx)
+    th = th + 2.0 * np.pi * np.round((th_d[j] - th) / (2.0 * np.pi))
+    env = np.clip(th, fit[j], fit[j + 1])
+    return np.cos(env), np.sin(env)
 
 
 # --------------------------------------------------------------------------- planform
@@ -623,7 +698,7 @@ def make_wing_grid(planform: WingPlanform | None = None, section="parabolic4",
     # wall nodes and normals per plane (ni_c, nk)
     frac = np.arange(nic) / nic
     xs, zs = _unit_section(zu, zl, frac)
-    nx, nz = _unit_normals(zu, zl, frac)
+    nx, nz = _wall_directions(zu, zl, frac)
     chord, x_le, z0, tw = pf.stations(y)
     # along the slit beyond the cap the cosine clustering at the edges (for the wall) is
     # relaxed towards uniform spacing by the weight v of the radial relaxation below; v
