@@ -160,12 +160,25 @@ def test_sc20714_transport_grid(transport, level):
     assert q.farfield_radius >= 19.5
 
 
-def test_sc20714_levels_nest(transport):
+def test_sc20714_slit_closes_and_levels_nest(transport):
     for g in transport.values():
         nic = g.cell_shape[0]
+        i = np.arange(nic + 1)
         wall = g.nodes[:, 0]
+        for k in range(g.k_cap, g.node_shape[2]):
+            np.testing.assert_array_equal(wall[i, k], wall[nic - i, k])
         # the tip section itself is no slit
         gap = wall[1:nic // 2, g.k_tip] - wall[nic - 1:nic // 2:-1, g.k_tip]
         assert np.linalg.norm(gap, axis=-1).min() > 0
     np.testing.assert_array_equal(transport["tiny"].nodes,
                                   transport["coarse"].nodes[::2, ::2, ::2])
+
+
+def test_slit_closes_on_a_twisted_tip_without_dihedral():
+    """The round-off that kept the slit pairs of this planform apart (1e-18 in z) was the
+    planform's, not the section's: a symmetric section closes exactly too."""
+    g = make_wing_grid(TRANSPORT, "naca0012", "tiny", farfield_chords=20.0)
+    nic = g.cell_shape[0]
+    i = np.arange(nic + 1)
+    for k in range(g.k_cap, g.node_shape[2]):
+        np.testing.assert_array_equal(g.nodes[i, 0, k], g.nodes[nic - i, 0, k])

@@ -57,7 +57,8 @@ chord, up to 17.7 deg at the trailing edge; elsewhere < 0.2 deg, the interpolati
 wiggles). The symmetric sections (parabolic, NACA 4-digit and 6A, the ONERA D file) drop
 by 0.06 deg or less and keep their normals, so their grids are unchanged bit for bit.
 Camber needs nothing else: the cap closes a section onto the line z = 0 of the unit
-section (z scaled by f) like a symmetric one. The thickness form's normals (camber
+section (z scaled by f) like a symmetric one, and the slit closes exactly (a slit pair
+that rounds apart takes the wall node). The thickness form's normals (camber
 removed) are no cure: the SC(2)-0714 thickness form is itself concave aft (a 9.7 deg
 drop) and folds the tapered wing the same way.
 
@@ -736,6 +737,17 @@ def make_wing_grid(planform: WingPlanform | None = None, section="parabolic4",
          + h01 * xf[:, None, None] + h11 * R * ex[:, None, None])
     Z = (h00 * (Zw - dZw)[:, None] + decay * dZw[:, None] + h10 * R * Nz[:, None]
          + h01 * zf[:, None, None] + h11 * R * ez[:, None, None])
+    # At the wall this is (Xw - dXw) + dXw, Xw only to round-off, and the two nodes of a
+    # slit pair can round apart (by ~1e-18 in z on a twisted tip without dihedral, for any
+    # section). Such a pair takes the wall node, where it coincides exactly; pairs that
+    # already coincide (all of the Goland, ONERA M6 and swept test grids) keep their bits.
+    iu = np.arange(1, nic // 2)
+    il = nic - iu
+    slit = slice(nkw + nkc, None)
+    for A, W in ((X, Xw), (Z, Zw)):
+        apart = A[iu, 0, slit] != A[il, 0, slit]
+        A[iu, 0, slit] = np.where(apart, W[iu, slit], A[iu, 0, slit])
+        A[il, 0, slit] = np.where(apart, W[il, slit], A[il, 0, slit])
     # Planes clustered at the tip and the cap would make cells of aspect ratio ~1e3-1e4
     # far from the wing (y-spacing ~1e-3 c against ~2 c around). Away from the wall the
     # planes fan out towards an outer distribution y_far (uniform on the wing, mildly
