@@ -1,5 +1,6 @@
 """Wing grids around concave and cambered sections (the NASA SC(2)-0714 of the transport
-wing) and the guarantee that the symmetric-section grids did not move."""
+wing), the exact slit beyond a twisted tip, and the guarantee that the symmetric-section
+grids (on which the 3D validation numbers rest) did not move."""
 
 import hashlib
 from pathlib import Path
