@@ -108,6 +108,7 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import isotonic_regression
 
 from casflutter.aero.euler.grid import GridQuality, airfoil_thickness
 from casflutter.case import airfoil_problem
@@ -310,22 +311,6 @@ def _unit_normals(zu, zl, frac):
     return t[1], -t[0]
 
 
-def _isotonic(v):
-    """Least-squares non-decreasing fit to ``v`` (pool adjacent violators, equal
-    weights): runs of ``v`` that drop are pooled into blocks at their mean."""
-    means, sizes = [], []
-    for a in v:
-        means.append(float(a))
-        sizes.append(1)
-        while len(means) > 1 and means[-2] > means[-1]:
-            n = sizes[-2] + sizes[-1]
-            means[-2] = (means[-2] * sizes[-2] + means[-1] * sizes[-1]) / n
-            sizes[-2] = n
-            means.pop()
-            sizes.pop()
-    return np.repeat(means, sizes)
-
-
 def _wall_directions(zu, zl, frac):
     """Unit directions (nx, nz) in which the radial lines leave the unit section at
     ``frac``: the section normals, or where the section is concave a monotone fit to
@@ -347,7 +332,8 @@ def _wall_directions(zu, zl, frac):
     drop = np.maximum.accumulate(th_d) - np.minimum.accumulate(th_d[::-1])[::-1]
     if np.degrees(float(drop.max())) <= 2.0 * _CONCAVE_TOL_DEG:
         return nx, nz
-    fit = np.append(_isotonic(th_d), np.inf)
+    # least-squares non-decreasing fit (pool adjacent violators)
+    fit = np.append(isotonic_regression(th_d).x, np.inf)
     j = np.searchsorted(fd, frac, side="right") - 1   # the sample at or before frac
     th = np.arctan2(nz, nx)
     th = th + 2.0 * np.pi * np.round((th_d[j] - th) / (2.0 * np.pi))
