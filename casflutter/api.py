@@ -64,13 +64,25 @@ def build_structural(spec, source: str | None = None):
     raise CaseError(f"structure: unsupported model {type(spec).__name__}")
 
 
-def _wing_planform_args(spec, structural) -> dict:
+def _euler_wing_geometry(spec, structural) -> dict:
+    """Keyword arguments of :class:`~casflutter.aero.euler.wing.EulerWing` for the wing of
+    an ``euler3d`` case: semispan, root chord and elastic axis from the structure; taper
+    and sweep from the aero section of a beam or from the wing box itself."""
     from casflutter.aero.euler.wing_grid import read_section
 
     section = spec.section if spec.section_file is None else read_section(spec.section_file)
-    return dict(section=section, taper=spec.taper, sweep_le_deg=spec.sweep_deg,
-                dihedral_deg=spec.dihedral_deg, twist_root_deg=spec.twist_root_deg,
-                twist_tip_deg=spec.twist_tip_deg)
+    twist = dict(dihedral_deg=spec.dihedral_deg, twist_root_deg=spec.twist_root_deg,
+                 twist_tip_deg=spec.twist_tip_deg)
+    if isinstance(structural, WingboxBeam):
+        # streamwise grid sections at the wing box's stations, pitching about its elastic
+        # axis: the interface its streamwise transfer serves
+        return dict(semispan=structural.semispan, root_chord=structural.root_chord,
+                    ea_fraction=structural.elastic_axis, section=section,
+                    taper=structural.taper,
+                    sweep_le_deg=structural.leading_edge_sweep_deg, **twist)
+    return dict(semispan=structural.semispan, root_chord=structural.chord,
+                ea_fraction=structural.x_elastic_axis / structural.chord, section=section,
+                taper=spec.taper, sweep_le_deg=spec.sweep_deg, **twist)
 
 
 def wing_grid_of(spec, structural):
@@ -79,11 +91,24 @@ def wing_grid_of(spec, structural):
     from casflutter.aero.euler.wing import planform_in_root_chords
     from casflutter.aero.euler.wing_grid import make_wing_grid
 
-    args = _wing_planform_args(spec, structural)
+    args = _euler_wing_geometry(spec, structural)
     section = args.pop("section")
-    plan = planform_in_root_chords(structural.semispan, structural.chord,
-                                   structural.x_elastic_axis / structural.chord, **args)
+    plan = planform_in_root_chords(args.pop("semispan"), args.pop("root_chord"),
+                                   args.pop("ea_fraction"), **args)
     return make_wing_grid(plan, section, spec.level, farfield_chords=spec.farfield_chords)
+
+
+def euler_wing(spec, structural, *, level=None):
+    """The :class:`~casflutter.aero.euler.wing.EulerWing` of an ``euler3d`` aero section on
+    ``structural``'s planform; ``level`` overrides the section's grid level (a name or a
+    tuple of cell counts, :func:`~casflutter.aero.euler.wing_grid.make_wing_grid`)."""
+    from casflutter.aero.euler.wing import EulerWing
+
+    return EulerWing(level=spec.level if level is None else level, alpha_deg=spec.alpha_deg,
+                     farfield_chords=spec.farfield_chords, backend=spec.backend,
+                     symmetry=spec.symmetry,
+                     cache_dir=None if spec.cache_dir is None else str(spec.cache_dir),
+                     **_euler_wing_geometry(spec, structural))
 
 
 def wing_planform(structural) -> tuple[float, float, float, float]:
@@ -127,14 +152,7 @@ def build_aero(spec, structural):
     if spec.model == "euler3d":
         if not isinstance(structural, BeamModel):
             raise CaseError("aero.model: euler3d needs a beam structure (a wing planform)")
-        from casflutter.aero.euler.wing import EulerWing
-
-        return EulerWing(structural.semispan, structural.chord,
-                         structural.x_elastic_axis / structural.chord, level=spec.level,
-                         alpha_deg=spec.alpha_deg, farfield_chords=spec.farfield_chords,
-                         backend=spec.backend, symmetry=spec.symmetry,
-                         cache_dir=None if spec.cache_dir is None else str(spec.cache_dir),
-                         **_wing_planform_args(spec, structural))
+        return euler_wing(spec, structural)
     if spec.model == "dlm":
         if isinstance(structural, TypicalSection):
             raise CaseError("aero.model: dlm needs a beam structure (a wing planform)")
@@ -177,9 +195,11 @@ def _wingbox_aero(spec, wing: WingboxBeam):
                            x_ref=wing.x_elastic_axis(y), lift_slope=spec.lift_slope,
                            compressibility=spec.compressibility, tip_loss=spec.tip_loss,
                            wagner=wagner_lags(spec.wagner))
+    if spec.model == "euler3d":
+        return euler_wing(spec, wing)
     if spec.model != "dlm":
         raise CaseError(f"aero.model: {spec.model} is not available for wingbox structures "
-                        f"(use dlm, or strip for an unswept wing)")
+                        f"(use dlm or euler3d, or strip for an unswept wing)")
     from casflutter.aero.dlm import DoubletLattice, reduced_frequency_grid
 
     k = reduced_frequency_grid(spec.k_max, spec.frequencies)
@@ -209,6 +229,12 @@ class Model:
     @property
     def structure(self):
         return self.structural.structure()
+
+    @property
+    def load_factor(self) -> float:
+        """n of the structure's weight in the static aeroelastic equilibrium (case
+        ``flight.load_factor``)."""
+        return float(self.case.flight.load_factor)
 
     def residual(self, route: str = "2", series=None) -> SchurResidual:
         return SchurResidual(self.system, self.structure, self.basis, route=route,
@@ -272,14 +298,16 @@ def superlu_hint(case: Case) -> str | None:
     return text
 
 
-def build_model(case: Case | str) -> Model:
-    """Build the model of a case (a :class:`Case` or the path of a YAML file)."""
+def build_model(case: Case | str, *, aero=None) -> Model:
+    """Build the model of a case (a :class:`Case` or the path of a YAML file); ``aero`` a
+    prebuilt aerodynamic model (callable ``aero(structural)``) instead of the case's, e.g.
+    a 3D Euler wing on a grid other than the named levels."""
     if not isinstance(case, Case):
         case = load_case(case)
     superlu_hint(case)
     structural = build_structural(case.structure, _source(case))
     basis = build_modes(case, structural)
-    aero = build_aero(case.aero, structural)
+    aero = build_aero(case.aero, structural) if aero is None else aero(structural)
     flight = case.flight.condition()
     steady = aero.steady(flight)
     if not steady.converged:

@@ -1103,9 +1103,9 @@ def _wingbox_parameter_decls(structure) -> dict[str, Decl]:
 
 
 def _check_wingbox_models(structure, aero, ctx):
-    """The wing box with an aerodynamic model: DLM takes its planform from the structure;
-    strip theory has no sweep model."""
-    if isinstance(aero, DlmSpec):
+    """The wing box with an aerodynamic model: DLM and 3D Euler take the planform from the
+    structure; strip theory has no sweep model."""
+    if isinstance(aero, (DlmSpec, Euler3DSpec)):
         for key, default in (("taper", 1.0), ("sweep_deg", 0.0)):
             if getattr(aero, key) != default:
                 ctx.fail(_join("aero", key), f"the wingbox structure defines the planform "
@@ -1116,7 +1116,7 @@ def _check_wingbox_models(structure, aero, ctx):
                                    f"{structure.sweep_deg:g}); use aero.model: dlm")
     else:
         ctx.fail("aero.model", f"{aero.model} is not available for wingbox structures "
-                               f"(use dlm, or strip for an unswept wing)")
+                               f"(use dlm or euler3d, or strip for an unswept wing)")
 
 
 # -- imported structures: NASTRAN bulk data and modal data (structure/frame.py,
@@ -1662,6 +1662,10 @@ class FlightSpec(_Spec):
                                   desc="free-stream speed")
     density: float | None = declare("float", default=None, ge=1e-5, le=100, units="kg/m^3",
                                     desc="free-stream density")
+    load_factor: float = declare("float", default=0.0, ge=-3, le=9, units="-",
+                                 desc="n: the structure's weight n g acts in the static "
+                                      "aeroelastic equilibrium of route 1+2+3 (0: "
+                                      "weightless; 1: level flight)")
     sweep: SweepSpec | None = nested("optional flight-parameter sweep")
 
     def condition(self) -> FlightCondition:
@@ -1867,6 +1871,11 @@ class TrackSpec(_Spec):
                                             desc="1-based retained modes to track; null = all")
     max_step: float | None = declare("float", default=None, gt=0,
                                      desc="largest continuation step (parameter units)")
+    method: str = declare("choice", default="exact", choices=("exact", "chord", "series"),
+                          desc="Schur Newton of the track (and of casflutter flutter/uq's "
+                               "onset search): exact = one factorisation per iterate; "
+                               "series = the modal series, O(1) factorisations per shift "
+                               "(3D Euler), exact residual checked at the ends and crossings")
 
 
 @_spec
@@ -2062,8 +2071,9 @@ def _check_models(structure, aero, flight, ctx):
             ctx.fail("flight.mach", f"must be within ({lo:g}, {hi:g}) for aero.model euler, "
                                     f"got {mach:g}")
     elif isinstance(aero, Euler3DSpec):
-        if not isinstance(structure, BeamSpec):
-            ctx.fail("aero.model", "euler3d needs a beam structure (a wing planform)")
+        if not isinstance(structure, (BeamSpec, WingboxSpec)):
+            ctx.fail("aero.model", "euler3d needs a beam or wingbox structure (a wing "
+                                   "planform)")
         if flight.mach is None and flight.altitude_km is None:
             ctx.fail("flight.mach", "is required with aero.model euler3d and speed+density "
                                     "(the steady state is computed at that Mach)")

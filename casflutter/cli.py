@@ -223,10 +223,11 @@ def cmd_steady(args):
     return 0 if steady.converged else 1
 
 
-def _track(model, method):
+def _track(model, method=None):
+    """Track the case's sweep by ``method`` (default the case's analyses.track.method)."""
     from casflutter.api import track_case
 
-    return track_case(model, method=method)
+    return track_case(model, method=method or model.case.analyses.track.method)
 
 
 def cmd_track(args):
@@ -271,7 +272,7 @@ def cmd_export(args):
 
     model = build_model(_check_output_dir(args.case, args.out))
     out = _output_dir(model, args.out)
-    tracked = _track(model, "exact")
+    tracked = _track(model)
     points = [p for p in flutter_case(model, tracked) if p.success]
     written = export_vtk(model, out / "vtk", points, phases=args.phases)
     flow = " and the flow fields (flow.vtu: cell data)" if hasattr(model.aero, "fv") else ""
@@ -304,7 +305,7 @@ def cmd_flutter(args):
     if args.route is not None:
         check_route(model, args.route)
     out = _output_dir(model, args.out)
-    tracked = _track(model, "exact")
+    tracked = _track(model)
     print(tracked.summary(crossings=False))
     points = flutter_case(model, tracked, route=args.route)
     divergences = divergence_case(model, tracked, route=args.route)
@@ -723,7 +724,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("track", help="damping and frequency along the flight sweep")
     p.add_argument("case")
-    p.add_argument("--method", choices=("exact", "chord", "series"), default="exact")
+    p.add_argument("--method", choices=("exact", "chord", "series"), default=None,
+                   help="Schur Newton method (default: the case's analyses.track.method)")
     p.add_argument("--hdf5", action="store_true",
                    help="also write track.h5 (h5py) next to the JSON/CSV")
     p.add_argument("--out")

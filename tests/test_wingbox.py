@@ -201,6 +201,49 @@ def test_mass_matrix_integrates_the_box_and_non_structural_masses():
     assert u @ M @ u == pytest.approx(outer + inner + engine.mass, rel=1e-12)
 
 
+def test_weight_load_integrates_every_mass_against_a_virtual_heave():
+    """W . du = int mu du_z ds + m_engine du_z(engine) for the free-node unit heave du:
+    w = 1 beyond the root element, the Hermite shape 3 xi^2 - 2 xi^3 inside it (W is the
+    consistent load of the clamped root's rigid translation too, so it enters linearly,
+    not squared as in u^T M u)."""
+    dm = DistributedMass("fuel", 500.0, 200.0, 0.0, 1.0, 0.45)
+    engine = LumpedMass("engine", 4000.0, 6.0, -2.0, -1.2)
+    beam = WingboxBeam(**{**UNIFORM, "taper": 0.5, "sweep_deg": 20.0}, elements=30,
+                       distributed=(dm,), masses=(engine,))
+    st = beam.structure()
+    W = np.asarray(st.weight_function()(st.pack())).ravel()
+    u = np.zeros(beam.ndof)
+    u[0::5] = 1.0
+    lam = cos(radians(beam.axis_sweep_deg))
+    l1 = beam.element_length
+
+    def mu(s):
+        y = s * lam
+        return (UNIFORM["rho"] * beam.section(y).area
+                + (500.0 + (200.0 - 500.0) * y / beam.semispan) * lam)
+
+    xg, wg = np.polynomial.legendre.leggauss(40)
+    s_out = 0.5 * (xg + 1) * (beam.axis_length - l1) + l1
+    s_in, xi = 0.5 * (xg + 1) * l1, 0.5 * (xg + 1)
+    outer = 0.5 * (beam.axis_length - l1) * np.sum(wg * mu(s_out))
+    inner = 0.5 * l1 * np.sum(wg * mu(s_in) * (3 * xi**2 - 2 * xi**3))
+    assert W @ u == pytest.approx(outer + inner + engine.mass, rel=1e-12)
+
+
+def test_cantilever_under_its_own_weight_is_nodally_exact():
+    """Hermite elements with consistent loads give the exact nodal deflection of a
+    uniformly loaded cantilever: tip w = -mu g L^4/(8 EI), slope -mu g L^3/(6 EI)."""
+    beam = WingboxBeam(**UNIFORM, elements=12)
+    st = beam.structure()
+    K, _ = st.matrices()
+    g = 9.80665
+    u = np.linalg.solve(K, -g * np.asarray(st.weight_function()(st.pack())).ravel())
+    box = beam.section(0.0)
+    mu, L, EI = UNIFORM["rho"] * box.area, beam.axis_length, UNIFORM["E"] * box.I_flap
+    assert u[-5] == pytest.approx(-mu * g * L**4 / (8 * EI), rel=1e-10)
+    assert u[-4] == pytest.approx(-mu * g * L**3 / (6 * EI), rel=1e-10)
+
+
 def test_derivatives_of_modes_in_rho_E_G_match_finite_differences():
     beam = WingboxBeam(**{**UNIFORM, "sweep_deg": 27.0, "taper": 0.3, "wall_taper": 0.5,
                           "front_height": 0.12, "rear_height": 0.08, "elastic_axis": 0.37},

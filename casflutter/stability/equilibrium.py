@@ -1,25 +1,31 @@
 """Static aeroelastic equilibrium and route 1+2+3 (docs/theory.md, route 3).
 
-The coupled steady problem of a CFD section on springs, unknowns the fluid state w and the
-structural displacement u (jig shape u = 0: the case's incidence)::
+The coupled steady problem of a CFD section or 3D wing on its structure, unknowns the fluid
+state w and the structural displacement u (jig shape u = 0: the case's incidence)::
 
-    r(w, T u) = 0                       steady fluid residual (aero.static_residual)
-    K(theta) u - c T^T g(w, T u) = 0    springs against the steady interface force,
-                                        f_if = q L^2 g,  c = q L^2
+    r(w, T u) = 0                           steady fluid residual (aero.static_residual)
+    K(theta) u - c T^T g(w, T u) - f_w = 0  the structure against the steady interface
+                                            force f_if = q L^2 g (c = q L^2) and its
+                                            weight f_w = -n g W(theta)
 
-solved by Newton on the coupled system from the jig-shape steady flow. The Jacobian is
-assembled from the model's own linearisation at the current iterate (``aero.operators``:
-dr/dw = A_ff, dr/dx = B0, dg/dw = C, dg/dx = D0), so nothing is re-derived here::
+(W the consistent load of a unit upward rigid acceleration of every point, clamped ones
+included; n the model's ``load_factor``, 0 by default: weightless) solved by Newton on the
+coupled system from the jig-shape steady flow. The
+Jacobian is assembled from the model's own linearisation at the current iterate
+(``aero.operators``: dr/dw = A_ff, dr/dx = B0, dg/dw = C, dg/dx = D0), so nothing is
+re-derived here::
 
     [ A_ff        B0 T            ] [dw]     [r]
-    [ -c T^T C    K - c T^T D0 T  ] [du] = - [K u - c T^T g]
+    [ -c T^T C    K - c T^T D0 T  ] [du] = - [K u - c T^T g - f_w]
 
-It is solved by one LU of A_ff and the small Schur complement, the static aeroelastic
-stiffness ``K_ae = K - c T^T (D0 - C A_ff^-1 B0) T`` (singular at divergence).
+It is solved by one factorisation of A_ff (or FGMRES, for a 3D operator too large to
+factor: the coupled system's backend) with 1 + n_if right-hand sides and the small Schur
+complement, the static aeroelastic stiffness ``K_ae = K - c T^T (D0 - C A_ff^-1 B0) T``
+(singular at divergence).
 
-Implicit-function derivatives at the solution (no further LU): ``du/dtheta_k =
--K_ae^-1 (dK/dtheta_k) u``, ``du/dq = K_ae^-1 L^2 T^T g``, and in both ``dw = -A_ff^-1 B0 T
-du`` (the fluid equation does not depend on q or theta).
+Implicit-function derivatives at the solution (no further solve): ``du/dtheta_k =
+-K_ae^-1 (dK/dtheta_k u - df_w/dtheta_k)``, ``du/dq = K_ae^-1 L^2 T^T g``, and in both
+``dw = -A_ff^-1 B0 T du`` (the fluid equation does not depend on q or theta).
 
 Route 1+2+3: the eigenvalue about the equilibrium at theta. Exact: re-solve the
 equilibrium at theta and re-linearise (:func:`route3_eigen`). First order
@@ -41,8 +47,8 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from casflutter.errors import handle_failure
-from casflutter.linalg import factorize
+from casflutter.errors import CaseError, handle_failure
+from casflutter.linalg import ShiftedSolver
 from casflutter.stability.eigen import solve_eigen
 from casflutter.stability.flutter import EigenSensitivity, eigen_sensitivity
 from casflutter.stability.system import CoupledSystem
@@ -57,9 +63,14 @@ class StaticEquilibrium:
     """The static aeroelastic equilibrium at one flight condition and theta.
 
     ``u`` (ndof,) structural displacement from the jig shape (typical section: heave m up,
-    pitch rad nose up), ``x_if`` = T u; ``spring_force`` K u and ``aero_force`` T^T f_if
-    (ndof,), equal at the solution; ``lift``/``moment`` f_if (N/m, N m/m about the
-    interface point) and ``cl``/``cm`` (about the elastic axis); ``fluid_history``
+    pitch rad nose up), ``x_if`` = T u; ``spring_force`` K u, ``aero_force`` T^T f_if and
+    ``weight_force`` -n g W(theta) (ndof; zero at load factor 0), K u = aero + weight at the
+    solution; ``lift``/``moment`` the sums of f_if over the heave and
+    the pitch interface DOFs (a section: N/m and N m/m about its interface point; a 3D half
+    wing: N and N m, the moments about each station's elastic axis), ``cl`` and ``cm``
+    (about the elastic axis; NaN where the model does not report it); ``tip_deflection``
+    (m, up) and ``tip_twist`` (rad, nose up) the heave and pitch of the last interface
+    station (a section: its own); ``fluid_history``
     |r|/|r_ref| (r_ref: the free-stream residual at the jig) and ``structural_history``
     |K u - T^T f|/max(|T^T f_start|, |K u_start|, q L^2) per Newton iterate; ``stiffness`` K_ae; ``d_u_dtheta``
     (ndof, n_theta) and ``d_u_dq`` (ndof,) by the implicit function theorem;
@@ -91,30 +102,38 @@ class StaticEquilibrium:
     operators: object = dataclasses.field(repr=False, default=None)
     d_w_dtheta: np.ndarray = dataclasses.field(repr=False, default=None)
     d_w_dq: np.ndarray = dataclasses.field(repr=False, default=None)
+    tip_deflection: float = np.nan
+    tip_twist: float = np.nan
+    weight_force: np.ndarray = dataclasses.field(repr=False, default=None)
 
     @property
     def success(self) -> bool:
         return self.converged
 
     def summary(self) -> str:
-        h, a = (float(self.u[0]), float(self.u[1])) if self.u.size == 2 else (np.nan, np.nan)
         state = self.message if self.converged else f"NOT converged ({self.message})"
         return (f"static aeroelastic equilibrium M={self.mach:.3f} q={self.dynamic_pressure:.6g}"
                 f" Pa: {state} in {self.n_iterations} Newton steps, "
                 f"{self.wall_time:.1f} s; |r|/|r_ref| = {self.fluid_history[-1]:.2e}, "
-                f"|K u - f|/|f| = {self.structural_history[-1]:.2e}; heave {h:+.6e} m, "
-                f"pitch {np.degrees(a):+.6e} deg; lift {self.lift:.6g} N/m, moment "
-                f"{self.moment:.6g} N m/m (CL {self.cl:.5f}, CM_ea {self.cm:.5f})")
+                f"|K u - f|/|f| = {self.structural_history[-1]:.2e}; (tip) heave "
+                f"{self.tip_deflection:+.6e} m, pitch {np.degrees(self.tip_twist):+.6e} deg; "
+                f"lift {self.lift:.6g}, moment {self.moment:.6g} (CL {self.cl:.5f}, "
+                f"CM_ea {self.cm:.5f})")
 
 
 class _Solve:
-    """``solve(rhs)`` of a linalg factorisation (plain solves only)."""
+    """``solve(rhs)`` with A_ff: the project's shifted solver at sigma = 0, so the backend
+    is the coupled system's (a direct factorisation -- PARDISO, or SuperLU with the ordering
+    and pivot threshold measured on Euler Jacobians -- or, for a 3D operator too large to
+    factor, FGMRES preconditioned as the resolvent is), with its residual check."""
 
-    def __init__(self, factor):
-        self._factor = factor
+    def __init__(self, operators, backend: str):
+        approx = getattr(operators, "A_ff_approx", None) if backend == "krylov" else None
+        self._solver = ShiftedSolver(sp.csc_matrix(operators.A_ff), backend=backend,
+                                     preconditioner=approx)
 
     def solve(self, rhs):
-        return self._factor.solve(rhs, "N")
+        return self._solver.solve(0.0, rhs)
 
 
 def _dK_dtheta(structure, theta) -> np.ndarray:
@@ -122,22 +141,44 @@ def _dK_dtheta(structure, theta) -> np.ndarray:
     n = structure.ndof
     th = ca.SX.sym("theta", len(structure.parameters))
     K, _ = structure.matrices_function()(th)
-    J = ca.Function("dK", [th], [ca.jacobian(ca.vec(K), th)])(theta)
-    J = np.asarray(J)
+    J = np.asarray(ca.Function("dK", [th], [ca.jacobian(ca.vec(K), th)])(theta))
     return np.stack([J[:, k].reshape(n, n, order="F") for k in range(J.shape[1])])
+
+
+#: standard gravity (m/s^2)
+GRAVITY = 9.80665
+
+
+def _weight(model, structure, theta, n_theta):
+    """The structure's weight at the model's load factor n, ``f = -n g W(theta)`` (ndof,)
+    with W the consistent load of a unit upward rigid acceleration (every distributed and
+    lumped mass and its offsets; :meth:`ParametricStructure.weight_function`), and
+    df/dtheta (ndof, n_theta). Zero when n = 0 (the default: weightless)."""
+    n = float(getattr(model, "load_factor", 0.0) or 0.0)
+    if n == 0.0:
+        return np.zeros(structure.ndof), np.zeros((structure.ndof, n_theta))
+    if not getattr(structure, "has_weight", False):
+        raise CaseError("flight.load_factor: this structure model does not give its weight "
+                        "load (available for the wingbox; use load_factor 0)")
+    W = structure.weight_function()
+    th = ca.SX.sym("theta", n_theta)
+    dW = ca.Function("dW", [th], [ca.jacobian(W(th), th)])
+    scale = -n * GRAVITY
+    return (scale * np.asarray(W(theta)).ravel(), scale * np.asarray(dW(theta)))
 
 
 class _Newton:
     """Newton iterations on (w, u) at one c = q L^2, backtracking on |(r, s)| scaled."""
 
-    def __init__(self, aero, mach, K, T, r_ref, s_ref, rtol, maxiter):
-        self.aero, self.mach, self.K, self.T = aero, mach, K, T
+    def __init__(self, aero, mach, K, T, r_ref, s_ref, rtol, maxiter, backend, weight):
+        self.aero, self.mach, self.K, self.T, self.weight = aero, mach, K, T, weight
         self.r_ref, self.s_ref, self.rtol, self.maxiter = r_ref, s_ref, rtol, maxiter
+        self.backend = backend
 
     def residuals(self, w, u, c):
         with np.errstate(all="ignore"):
             r, g = self.aero.static_residual(w, self.T @ u, self.mach)
-        s = self.K @ u - c * (self.T.T @ g)
+        s = self.K @ u - c * (self.T.T @ g) - self.weight
         return (r, g, s, float(np.linalg.norm(r)) / self.r_ref,
                 float(np.linalg.norm(s)) / self.s_ref)
 
@@ -148,9 +189,7 @@ class _Newton:
         it, message, ok = 0, "maximum number of Newton steps reached", False
         while True:
             ops = aero.operators(aero.state_at(self.mach, w, T @ u))
-            # the project's factorisation (PARDISO, or SuperLU with the ordering and pivot
-            # threshold measured on Euler Jacobians), not SciPy's defaults
-            lu = _Solve(factorize(sp.csc_matrix(ops.A_ff)))
+            lu = _Solve(ops, self.backend)
             if rn <= self.rtol and sn <= self.rtol:
                 ok, message = True, "converged"
                 break
@@ -208,8 +247,10 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
     L = float(aero.semichord)
     c = q * L**2
     T = np.asarray(sp.csr_matrix(model.system.transfer).toarray())
-    K = structure.matrices(theta)[0]
+    K = np.asarray(structure.matrices(theta)[0], float)
     ndof = K.shape[0]
+    dK = _dK_dtheta(structure, theta)
+    weight, d_weight = _weight(model, structure, theta, len(theta))
     if start is None:
         st = aero.steady(flight, np.zeros(T.shape[0]))
         w, u = np.asarray(st.w0, float).copy(), np.zeros(ndof)
@@ -219,11 +260,13 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
     r_ref = float(np.linalg.norm(aero.static_residual(
         fv.uniform_state(mach, aero.alpha_deg), np.zeros(T.shape[0]), mach)[0]))
     s_ref = max(float(np.linalg.norm(c * (T.T @ aero.static_residual(w, T @ u, mach)[1]))),
-                float(np.linalg.norm(K @ u)), c, np.finfo(float).tiny)
+                float(np.linalg.norm(K @ u)), float(np.linalg.norm(weight)), c,
+                np.finfo(float).tiny)
     # Newton with backtracking; if it fails from the start, continuation in q (the
     # equilibrium at a fraction of q is the start of the next), halving the q step on
     # each failure
-    nt = _Newton(aero, mach, K, T, r_ref, s_ref, rtol, maxiter)
+    nt = _Newton(aero, mach, K, T, r_ref, s_ref, rtol, maxiter,
+                 getattr(model.system, "backend", "auto"), weight)
     q_done, state = (0.0 if start is None else None), (w, u)
     targets = [q]
     fluid_hist, struct_hist, it, n_solves = [], [], 0, 0
@@ -258,22 +301,24 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
     YB = lu.solve(B0T)
     C, D0 = ops.C.toarray(), ops.D0.toarray()
     Kae = K - c * (T.T @ (D0 @ T - C @ YB))
-    dK = _dK_dtheta(structure, theta)
-    du_dth = -np.linalg.solve(Kae, np.stack([dk @ u for dk in dK], 1))
+    du_dth = -np.linalg.solve(Kae, np.stack([dk @ u for dk in dK], 1) - d_weight)
     du_dq = np.linalg.solve(Kae, L**2 * (T.T @ g))
     x = T @ u
     f_if = c * g
+    heave = np.array([d.kind == "heave" for d in aero.interface.dofs])
     steady = aero.state_at(mach, w, x, converged=converged, residual_history=fluid_hist,
                            info={"message": message, "static_equilibrium": True})
     res = StaticEquilibrium(
         converged=converged, message=message, mach=mach, dynamic_pressure=q, theta=theta,
         names=tuple(structure.names), u=u, x_if=x, spring_force=K @ u,
-        aero_force=T.T @ f_if, lift=float(f_if[0]), moment=float(f_if[1]),
-        cl=float(steady.info["cl"]), cm=float(steady.info["cm_ea"]),
+        aero_force=T.T @ f_if, lift=float(f_if[heave].sum()),
+        moment=float(f_if[~heave].sum()), cl=float(steady.info.get("cl", np.nan)),
+        cm=float(steady.info.get("cm_ea", np.nan)),
+        tip_deflection=float(x[heave][-1]), tip_twist=float(x[~heave][-1]),
         fluid_history=tuple(fluid_hist), structural_history=tuple(struct_hist),
         n_iterations=it, stiffness=Kae, d_u_dtheta=du_dth, d_u_dq=du_dq,
         wall_time=time.perf_counter() - t0, steady=steady, operators=ops,
-        d_w_dtheta=-YB @ du_dth, d_w_dq=-YB @ du_dq)
+        d_w_dtheta=-YB @ du_dth, d_w_dq=-YB @ du_dq, weight_force=weight)
     return handle_failure(res, on_failure)
 
 
@@ -338,8 +383,11 @@ def route3_eigen(mean, theta=None, *, tol: float = 1e-12, maxiter: int = 30,
 
 
 def _tangent_step(aero, eq, dw, dx, size: float):
-    """eps with max(|eps dx| in chords / rad, |eps dw|_inf) = size."""
-    scale = max(abs(dx[0]) / (2.0 * aero.semichord), abs(dx[1]),
+    """eps with max(|eps dx| in chords / rad, |eps dw|_inf) = size (heave in reference
+    chords 2 L, pitch in rad, over every interface station)."""
+    heave = np.array([d.kind == "heave" for d in aero.interface.dofs])
+    scale = max(float(np.max(np.abs(dx[heave]))) / (2.0 * aero.semichord),
+                float(np.max(np.abs(dx[~heave]))),
                 float(np.max(np.abs(dw))) if dw.size else 0.0)
     return size / scale
 
@@ -416,14 +464,15 @@ def _route2_residual(mean):
 
 @dataclass(frozen=True)
 class Route3Flutter:
-    """Route 1+2+3 flutter speed: Re lam = 0 with the equilibrium re-solved at each speed.
+    """Route 1+2+3 flutter point: Re lam = 0 with the equilibrium re-solved at each step.
 
-    ``value`` the flutter speed (m/s, density fixed), ``frequency`` (rad/s),
-    ``eigenvalue`` convective at the solution, ``history`` |Re lam| (convective) per
-    Newton step on the speed, ``d_damping_d_speed`` total dRe lam/dU (convective, per m/s;
-    through the structural rows and through the equilibrium, du/dq rho U),
-    ``gradient`` (n_theta,) first-order dU_F/dtheta (None without sensitivities),
-    ``equilibrium`` at the flutter speed.
+    ``parameter`` the flight parameter and ``value`` its flutter value (speed m/s at fixed
+    density, altitude km at fixed Mach, ...), ``frequency`` (rad/s), ``eigenvalue``
+    convective at the solution, ``history`` |Re lam| (convective) per step,
+    ``d_damping_d_parameter`` total dRe lam/dmu (convective, per unit of the parameter;
+    through the structural rows and through the equilibrium), ``gradient`` (n_theta,)
+    first-order dmu_F/dtheta (None without sensitivities), ``equilibrium`` at the flutter
+    point.
     """
 
     success: bool
@@ -435,7 +484,7 @@ class Route3Flutter:
     names: tuple
     history: tuple
     iterations: int
-    d_damping_d_speed: float
+    d_damping_d_parameter: float
     gradient: np.ndarray = None
     eigenvector: np.ndarray = dataclasses.field(repr=False, default=None)
     equilibrium: StaticEquilibrium = dataclasses.field(repr=False, default=None)
@@ -443,11 +492,14 @@ class Route3Flutter:
 
     @property
     def speed(self) -> float:
+        """The flutter speed (m/s) when the parameter is the speed."""
+        if self.parameter != "speed":
+            raise AttributeError(f"the flutter parameter is {self.parameter}, not the speed")
         return self.value
 
     @property
     def sensitivities(self) -> dict:
-        """name -> (dU_F/dtheta,) (the layout of FlutterPoint.sensitivities' first entry)."""
+        """name -> (dmu_F/dtheta,) (the layout of FlutterPoint.sensitivities' first entry)."""
         if self.gradient is None:
             return {}
         return {n: (float(g),) for n, g in zip(self.names, self.gradient)}
@@ -457,12 +509,15 @@ class Route3Flutter:
         return self.history
 
     def summary(self) -> str:
+        unit = {"speed": "m/s", "altitude": "km", "density": "kg/m^3",
+                "dynamic_pressure": "Pa"}.get(self.parameter, "")
         state = "converged" if self.success else f"NOT converged ({self.message})"
-        lines = [f"route 1+2+3 flutter: U_F = {self.value:.8g} m/s, omega = "
+        twist = np.degrees(self.equilibrium.tip_twist) if self.equilibrium else np.nan
+        lines = [f"route 1+2+3 flutter: {self.parameter} = {self.value:.8g} {unit}, omega = "
                  f"{self.frequency:.6g} rad/s, q = {self.dynamic_pressure:.6g} Pa, {state} in "
-                 f"{self.iterations} steps; equilibrium pitch "
-                 f"{np.degrees(self.equilibrium.u[1]) if self.equilibrium else np.nan:+.5f} deg"]
-        lines += [f"  dU_F/d {n}: {g[0]:+.6e} m/s" for n, g in self.sensitivities.items()]
+                 f"{self.iterations} steps; equilibrium pitch {twist:+.5f} deg (tip)"]
+        lines += [f"  d{self.parameter}_F/d {n}: {g[0]:+.6e} {unit}"
+                  for n, g in self.sensitivities.items()]
         return "\n".join(lines)
 
 
@@ -484,58 +539,75 @@ def _dlam_dspeed(system, blocks, basis, flight, aero, eq, lam, p, y, denom, step
     return -np.vdot(y, dS @ p) / denom
 
 
-def route3_flutter(mean, theta=None, *, speed=None, start=None, tol: float = 1e-11,
-                   maxiter: int = 20, sensitivities: bool = True, step: float = 1e-5,
-                   on_failure: str = "return") -> Route3Flutter:
-    """Route 1+2+3 flutter speed of the followed mode at fixed density and Mach.
+def _eigen_about_equilibrium(mean, theta, basis, fl, eq, lam, p):
+    """Equilibrium at ``fl`` (warm from ``eq``) and the exact eigen-solution about it, warm
+    from (lam, p): (eq, system, blocks, sol, message) -- message None on success."""
+    eqm = mean.model
+    eq = solve_equilibrium(eqm.base, fl, theta, start=eq)
+    if not eq.converged:
+        return eq, None, None, None, f"static equilibrium: {eq.message}"
+    system = CoupledSystem(eq.operators, eqm.system.transfer, backend=eqm.system.backend)
+    blocks = system.blocks(basis.omega, basis.phi, mean.basis.damping, fl)
+    sol = solve_eigen(system, blocks, lam, p, s=mean.solution.eigenvector, method="exact",
+                      tol=1e-12)
+    return eq, system, blocks, sol, (None if sol.success else f"eigen solve: {sol.message}")
 
-    Newton on U for Re lam_conv(U) = 0, where lam is the exact eigenvalue about the
-    equilibrium at q(U) (re-solved, warm, at every step) and the derivative is the total
-    first-order dRe lam/dU. ``start`` a previous Route3Flutter (warm start: speed,
-    eigenpair, equilibrium), else the mean solution and flight. With ``sensitivities``,
-    dU_F/dtheta_k = -Re(dlam/dtheta_k)/Re(dlam/dU), dlam/dtheta_k by the first-order route 3
-    at the flutter point.
+
+def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, start=None,
+                   tol: float = 1e-11, maxiter: int = 20, sensitivities: bool = True,
+                   step: float = 1e-5, on_failure: str = "return") -> Route3Flutter:
+    """Route 1+2+3 flutter value of the followed mode at fixed Mach.
+
+    Re lam_conv(mu) = 0, where lam is the exact eigenvalue about the equilibrium at the
+    flight condition ``mean.flight.with_parameter(parameter, mu)`` (re-solved, warm, at
+    every step). ``parameter`` "speed" (density fixed): Newton with the total first-order
+    dRe lam/dU (structural rows exact, the equilibrium's move with q by a directional
+    difference). Any other flight parameter (altitude at fixed Mach: q, U and rho all
+    move): secant iterations from ``value`` and a step of 1e-3 of it; the slope reported
+    and used for the sensitivities is the last secant slope (first order). ``start`` a
+    previous Route3Flutter (warm start: value, eigenpair, equilibrium), else the mean
+    solution and flight. With ``sensitivities``, dmu_F/dtheta_k = -Re(dlam/dtheta_k) /
+    (dRe lam/dmu), dlam/dtheta_k by the first-order route 3 at the flutter point.
     """
     from casflutter.stability.residual import SchurResidual
 
     eqm = mean.model
     theta = mean.theta if theta is None else np.asarray(theta, float)
     basis = mean.mode_map.numeric(theta)
-    damp = mean.basis.damping
     if start is not None:
-        U, lam, p, eq = start.value, start.eigenvalue, start.eigenvector, start.equilibrium
+        mu, lam, p, eq = start.value, start.eigenvalue, start.eigenvector, start.equilibrium
     else:
-        U = float(mean.flight.speed if speed is None else speed)
+        mu = float(mean.flight.parameter(parameter) if value is None else value)
         lam, p, eq = mean.solution.eigenvalue, mean.solution.eigenvector, eqm.equilibrium
-    s_vec = mean.solution.eigenvector
     hist, ok, message, it, dg = [], False, "maximum number of steps reached", 0, np.nan
     L = eqm.system.ref_length
+    U = float(mean.flight.with_parameter(parameter, mu).speed)
+    previous = None                                  # (mu, Re lam) of the secant
     while True:
-        fl = mean.flight.with_parameter("speed", U)
-        eq = solve_equilibrium(eqm.base, fl, theta, start=eq)
-        if not eq.converged:
-            message = f"static equilibrium at U = {U:.6g}: {eq.message}"
-            break
-        system = CoupledSystem(eq.operators, eqm.system.transfer, backend=eqm.system.backend)
-        blocks = system.blocks(basis.omega, basis.phi, damp, fl)
-        sol = solve_eigen(system, blocks, lam, p, s=s_vec, method="exact", tol=1e-12)
-        if not sol.success:
-            message = f"eigen solve at U = {U:.6g}: {sol.message}"
+        fl = mean.flight.with_parameter(parameter, mu)
+        # lam_conv = lam_phys L/U: keep the physical eigenvalue for the start
+        lam = lam * U / fl.speed
+        U = float(fl.speed)
+        eq, system, blocks, sol, failure = _eigen_about_equilibrium(mean, theta, basis, fl,
+                                                                    eq, lam, p)
+        if failure:
+            message = f"{failure} (at {parameter} = {mu:.6g})"
             break
         lam, p = sol.eigenvalue, sol.eigenvector
         hist.append(abs(lam.real))
         y, denom = _left_right(system, blocks, lam, p)
-        dg = _dlam_dspeed(system, blocks, basis, fl, eqm.aero, eq, lam, p, y, denom,
-                          step).real
-        if abs(lam.real) <= tol:
+        if parameter == "speed":
+            dg = _dlam_dspeed(system, blocks, basis, fl, eqm.aero, eq, lam, p, y, denom,
+                              step).real
+        elif previous is not None:
+            dg = (lam.real - previous[1]) / (mu - previous[0])
+        if abs(lam.real) <= tol and np.isfinite(dg):
             ok, message = True, "converged"
             break
         if it >= maxiter:
             break
-        U_new = U - lam.real / dg
-        # lam_conv = lam_phys L/U: keep the physical eigenvalue for the next start
-        lam = lam * U / U_new
-        U = U_new
+        previous = (mu, lam.real)
+        mu = mu - lam.real / dg if np.isfinite(dg) else mu * (1.0 + 1e-3) + 1e-3
         it += 1
     grad = None
     if ok and sensitivities:
@@ -549,10 +621,10 @@ def route3_flutter(mean, theta=None, *, speed=None, start=None, tol: float = 1e-
                                   eq.d_w_dtheta[:, k], du, step)
                 d[k] += -np.vdot(y, dS @ p) / denom
         grad = -d.real / dg
-    res = Route3Flutter(success=ok, message=message, value=float(U),
+    res = Route3Flutter(success=ok, message=message, value=float(mu),
                         frequency=float(lam.imag * U / L), eigenvalue=complex(lam),
-                        dynamic_pressure=0.5 * float(mean.flight.density) * U**2,
+                        dynamic_pressure=0.5 * float(fl.density) * U**2,
                         names=tuple(eqm.structure.names), history=tuple(hist),
-                        iterations=it, d_damping_d_speed=float(dg), gradient=grad,
-                        eigenvector=p, equilibrium=eq)
+                        iterations=it, d_damping_d_parameter=float(dg), gradient=grad,
+                        eigenvector=p, equilibrium=eq, parameter=parameter)
     return handle_failure(res, on_failure)

@@ -203,13 +203,15 @@ class _Route3(Route):
             "route 1+2+3 has no CasADi residual (the equilibrium re-solve is not in the "
             "expression): use Route.eigen (exact) or Route.sensitivity (first order)")
 
-    def flutter(self, mean: MeanState, theta=None, *, start=None,
-                sensitivities: bool = True, on_failure: str = "return"):
-        """Route 1+2+3 flutter speed (density fixed) and first-order dU_F/dtheta."""
+    def flutter(self, mean: MeanState, theta=None, *, parameter: str = "speed", value=None,
+                start=None, sensitivities: bool = True, on_failure: str = "return"):
+        """Route 1+2+3 flutter value of ``parameter`` (speed at fixed density, altitude at
+        fixed Mach, ...) from ``value`` (default the mean flight's), and first-order
+        dmu_F/dtheta."""
         from casflutter.stability.equilibrium import route3_flutter
 
-        return route3_flutter(mean, theta, start=start, sensitivities=sensitivities,
-                              on_failure=on_failure)
+        return route3_flutter(mean, theta, parameter=parameter, value=value, start=start,
+                              sensitivities=sensitivities, on_failure=on_failure)
 
     def sensitivity(self, mean: MeanState):
         """First-order d lam/d theta (EigenSensitivity, physical) and diagnostics."""

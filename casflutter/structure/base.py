@@ -20,10 +20,18 @@ __all__ = ["AffineTerm", "ParametricStructure"]
 
 @dataclass(frozen=True)
 class AffineTerm:
-    """One term ``coefficient(theta) * matrix`` of K or M."""
+    """One term ``coefficient(theta) * matrix`` of K or M.
+
+    ``weight`` (mass terms, optional; (n,)): the term's generalised force per unit
+    ``coefficient`` when every point of the structure, its clamped nodes included,
+    accelerates rigidly upward at 1 m/s^2 -- the free rows of the unconstrained term
+    matrix times the rigid translation. The weight at load factor n is then
+    ``-n g sum_k c_k(theta) weight_k`` (:meth:`ParametricStructure.weight_function`).
+    """
 
     coefficient: Callable[[dict], object]   # named parameters (SX or float) -> scalar
     matrix: sp.csr_matrix
+    weight: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -78,6 +86,25 @@ class ParametricStructure:
             M = _affine_sum(self.mass_terms, named, self.ndof)
             self._functions["KM"] = ca.Function("KM", [theta], [K, M], ["theta"], ["K", "M"])
         return self._functions["KM"]
+
+    @property
+    def has_weight(self) -> bool:
+        """Whether every mass term carries its rigid-translation load (``weight``)."""
+        return all(t.weight is not None for t in self.mass_terms)
+
+    def weight_function(self) -> ca.Function:
+        """CasADi Function ``theta -> (n,)``: the consistent load of a unit upward rigid
+        acceleration, sum_k c_k(theta) weight_k (kg; the weight is -n g times it)."""
+        if not self.has_weight:
+            raise ValueError("this structure's mass terms carry no rigid-translation load")
+        if "W" not in self._functions:
+            theta = ca.SX.sym("theta", len(self.parameters))
+            named = self.unpack(theta)
+            total = ca.SX(self.ndof, 1)
+            for term in self.mass_terms:
+                total = total + term.coefficient(named) * ca.DM(np.asarray(term.weight, float))
+            self._functions["W"] = ca.Function("W", [theta], [total], ["theta"], ["W"])
+        return self._functions["W"]
 
     def matrices(self, theta=None):
         """Numeric (K, M) as dense arrays at packed ``theta`` (default nominal)."""

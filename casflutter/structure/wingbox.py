@@ -341,6 +341,17 @@ class WingboxBeam:
                              shape=(n * ne + n, n * ne + n))
         return full[n:, n:].tocsr()
 
+    def _weight(self, element_matrices) -> np.ndarray:
+        """(ndof,) free rows of the unconstrained assembly of (ne, 10, 10) element mass
+        matrices times the rigid unit heave of every node, the clamped root's included
+        (the consistent load of the root element reaches the first free node)."""
+        ne, n = self.elements, _NODE
+        idx = n * np.arange(ne)[:, None] + np.arange(2 * n)[None, :]
+        heave = (np.arange(2 * n) % n == 0).astype(float)     # w = 1, rotations 0
+        load = np.zeros(n * ne + n)
+        np.add.at(load, idx, np.einsum("eij,j->ei", np.asarray(element_matrices), heave))
+        return load[n:]
+
     def _gauss(self):
         """Span stations y (ne, 4) of the Gauss points and the shape rows there."""
         l = self.element_length
@@ -363,8 +374,8 @@ class WingboxBeam:
         k_G = self._integrate(box.J, N["dt"], N["dt"])
         stiffness = [AffineTerm(lambda p: p["E"], self._assemble(k_E)),
                      AffineTerm(lambda p: p["G"], self._assemble(k_G))]
-        mass = [AffineTerm(lambda p: p["rho"], self._assemble(
-            self._section_mass(box.area, box.area * box.centroid, box.polar, N, sym)))]
+        m_box = self._section_mass(box.area, box.area * box.centroid, box.polar, N, sym)
+        mass = [AffineTerm(lambda p: p["rho"], self._assemble(m_box), self._weight(m_box))]
         lam = cos(self._sweep_at(self.elastic_axis))
         for d in self.distributed:
             mu = self._distributed_profile(d, y) * lam              # per unit axis length
@@ -372,8 +383,9 @@ class WingboxBeam:
             arm = (d.x - self.elastic_axis) * c * lam
             inertia = mu * (arm**2 + (d.gyration * c) ** 2)
             key = f"distributed.{d.name}.factor"
-            mass.append(AffineTerm(lambda p, key=key: p[key], self._assemble(
-                self._section_mass(mu, mu * arm, inertia, N, sym))))
+            m_d = self._section_mass(mu, mu * arm, inertia, N, sym)
+            mass.append(AffineTerm(lambda p, key=key: p[key], self._assemble(m_d),
+                                   self._weight(m_d)))
         for m in self.masses:
             mass += self._lumped_terms(m)
         result = ParametricStructure(parameters=self.parameters(),
@@ -411,16 +423,23 @@ class WingboxBeam:
         outer = lambda a, b: sum((ai.T @ bi) for ai, bi in zip(a, b)).tocsr()
         both = lambda a, b: (outer(a, b) + outer(b, a)).tocsr()
         k = f"masses.{m.name}."
-        return [AffineTerm(lambda p: p[k + "mass"], outer(A, A)),
-                AffineTerm(lambda p: p[k + "mass"] * p[k + "x"], both(A, B)),
-                AffineTerm(lambda p: p[k + "mass"] * p[k + "z"], both(A, C)),
-                AffineTerm(lambda p: p[k + "mass"] * p[k + "x"] ** 2, outer(B, B)),
-                AffineTerm(lambda p: p[k + "mass"] * p[k + "z"] ** 2, outer(C, C)),
-                AffineTerm(lambda p: p[k + "mass"] * p[k + "x"] * p[k + "z"], both(B, C)),
-                AffineTerm(lambda p: p[k + "pitch_inertia"], outer([P["twist"]], [P["twist"]])),
-                AffineTerm(lambda p: p[k + "roll_inertia"], outer([P["slope"]], [P["slope"]])),
+        # the rigid unit heave moves the point by (0, 0, 1) (A) and rotates nothing (B, C
+        # vanish on it): the weight loads are the z rows, A_z and B_z, on the m and m x terms
+        none = np.zeros(self.ndof)
+        row = lambda a: np.asarray(a.todense()).ravel()
+        return [AffineTerm(lambda p: p[k + "mass"], outer(A, A), row(A[2])),
+                AffineTerm(lambda p: p[k + "mass"] * p[k + "x"], both(A, B), row(B[2])),
+                AffineTerm(lambda p: p[k + "mass"] * p[k + "z"], both(A, C), none),
+                AffineTerm(lambda p: p[k + "mass"] * p[k + "x"] ** 2, outer(B, B), none),
+                AffineTerm(lambda p: p[k + "mass"] * p[k + "z"] ** 2, outer(C, C), none),
+                AffineTerm(lambda p: p[k + "mass"] * p[k + "x"] * p[k + "z"], both(B, C),
+                           none),
+                AffineTerm(lambda p: p[k + "pitch_inertia"], outer([P["twist"]], [P["twist"]]),
+                           none),
+                AffineTerm(lambda p: p[k + "roll_inertia"], outer([P["slope"]], [P["slope"]]),
+                           none),
                 AffineTerm(lambda p: p[k + "yaw_inertia"],
-                           outer([P["chord_slope"]], [P["chord_slope"]]))]
+                           outer([P["chord_slope"]], [P["chord_slope"]]), none)]
 
     # -- mode characterisation ------------------------------------------------------------
     def tip_quantities(self, phi) -> dict:

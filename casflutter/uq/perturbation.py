@@ -72,7 +72,8 @@ class UQContext:
                     float(sol.eigenvalue_physical.imag))
         fp = self.flutter
         if self.route.name == "3":
-            pt = self.route.flutter(self.mean, full, start=fp, sensitivities=False)
+            pt = self.route.flutter(self.mean, full, parameter=self.parameter, start=fp,
+                                    sensitivities=False)
             return (float(pt.value), bool(pt.success),
                     float(pt.history[-1]) if pt.history else math.inf, pt.message,
                     float(pt.frequency))
@@ -93,17 +94,13 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
     if quantity not in QUANTITIES:
         raise ValueError(f"unknown quantity {quantity!r}; choose from {QUANTITIES}")
     r = get_route(route, model)
-    if quantity == "flutter" and r.name == "3" and flutter_parameter(model) != "speed":
-        raise RouteNotAvailableError(
-            f"route 1+2+3 flutter value: the speed only (density fixed), not "
-            f"{flutter_parameter(model)!r}")
     smap = StructureMap(model.structure, uset)
     mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms)
     ctx = UQContext(model=model, uset=uset, route=r, quantity=quantity, mean=mean,
                     smap=smap, parameter=flutter_parameter(model))
     if quantity == "flutter" and r.name == "3":
-        # Newton on the speed, the equilibrium re-solved at each step
-        ctx.flutter = r.flutter(mean, on_failure="raise")
+        # the equilibrium re-solved at each step (Newton on the speed, secant otherwise)
+        ctx.flutter = r.flutter(mean, parameter=ctx.parameter, on_failure="raise")
     elif quantity == "flutter":
         fl = mean.flight
         mu0 = fl.parameter(ctx.parameter)       # altitude in km, as the Hopf unknown
@@ -170,7 +167,7 @@ def perturbation(model, uset, *, quantity: str = "damping", route="2", flight=No
     uset : UncertainSet (names a subset of the structure's parameters)
     quantity : "damping" (Re lam, 1/s, at ``flight``) or "flutter" (flutter value of the
         case's flutter parameter)
-    route : "1", "2" or "3" (3: models with a static equilibrium; flutter in speed only)
+    route : "1", "2" or "3" (3: models with a static equilibrium)
     flight : FlightCondition (default the case's)
     mode : 1-based structural mode followed
     ctx : a prebuilt `UQContext` (reuse across analyses)
