@@ -14,7 +14,10 @@
 # Flow: M 0.85, alpha 1 deg, altitude (ISA, 12 -> 0 km) the bifurcation parameter. The
 #   steady flow depends on the altitude only through the static aeroelastic equilibrium
 #   (route 1+2+3); routes 1 and 1+2 linearise about the jig-shape flow.
-# Grid: level tiny (5 120 cells) for a quick look and the tests; the study runs coarse.
+# Weight: flight.load_factor 1 -- the wing's own weight (box, fuel, systems, engine) acts
+#   in the static aeroelastic equilibrium of route 1+2+3, so the material density moves
+#   the static shape too (as in 1 g flight; the wing root is clamped).
+# Grid: level tiny (5 120 cells) for a quick look and the tests.
 
 name: transport_wing
 description: "Representative 36 m transport wing, wing-box beam, 3D Euler at M 0.85, alpha 1 deg"
@@ -73,7 +76,9 @@ uncertain:
   - {parameter: G, distribution: normal, cov: 0.025}
 
 analyses:
-  track: {method: series}   # O(1) factorisations per shift: the 3D resolvent's LU is the cost
+  # the series track: O(1) factorisations per shift (the 3D resolvent's LU is the cost);
+  # modes 1-4: the DLM model's flutter mode 1 and its partners 2 and 4 (docs/validation.md)
+  track: {method: series, modes: [1, 2, 3, 4]}
   flutter: {parameter: altitude}
   uq: {method: perturbation, route: all, samples: 250, seed: 1}
   output: {directory: out/transport_wing}

@@ -81,6 +81,30 @@ def test_interface_basis_route2_equals_assembled_G(model, flight):
     assert check.series_difference <= 10 * check.series_estimate + 1e-12
 
 
+def test_route2_monte_carlo_on_the_interface_basis(model, flight, tmp_path):
+    """resolvent="series": route 1+2 samples by the mean's series (no LU per sample) agree
+    with the exact route 1+2 within the series error; the store header records it; route
+    1+2+3 (re-linearised at every sample) has no interface basis."""
+    uset = uncertain_set(model.case)
+    exact = monte_carlo(model, uset, 12, route="2", flight=flight, seed=5)
+    basis = monte_carlo(model, uset, 12, route="2", flight=flight, seed=5, resolvent="series",
+                        path=tmp_path / "mc.jsonl")
+    assert basis.converged.all() and exact.converged.all()
+    ctx = context(model, uset, route="2", flight=flight)
+    thetas = np.array([ctx.smap.full(t) for t in exact.theta])
+    estimate = interface_basis_check(ctx.mean, thetas).series_estimate
+    scale = np.abs(exact.values).max()
+    assert np.abs(basis.values - exact.values).max() <= 10 * estimate * scale + 1e-12
+    # not the route-1 numbers: the shapes vary
+    route1 = monte_carlo(model, uset, 12, route="1", flight=flight, seed=5)
+    assert np.abs(route1.values - exact.values).max() > 1e3 * np.abs(
+        basis.values - exact.values).max()
+    header, _ = read_store(tmp_path / "mc.jsonl")
+    assert header["resolvent"] == "series"
+    with pytest.raises(ValueError, match="resolvent"):
+        context(model, uset, route="2", flight=flight, resolvent="taylor")
+
+
 def _fd(ctx, theta, i, h):
     tp, tm = theta.copy(), theta.copy()
     tp[i] += h

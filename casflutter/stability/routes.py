@@ -133,15 +133,19 @@ class Route:
                                         mean.flight if flight is None else flight)
 
     def eigen(self, mean: MeanState, theta=None, *, basis=None, tol: float = 1e-12,
-              maxiter: int = 30, on_failure: str = "return"):
+              maxiter: int = 30, on_failure: str = "return", resolvent: str | None = None):
         """EigenSolution of this route at theta and the mean flight condition.
 
         Warm-started from the mean solution (eigenvalue and eigenvector); the
         normalisation vector is the mean eigenvector, as in the CasADi residual.
+        ``resolvent`` "series" evaluates the interface resolvent H by the mean's series
+        (the interface basis: no factorisation per sample; for route 1+2 its error is the
+        series' at the sample's eigenvalue, :func:`interface_basis_check`), "exact" by
+        solves at every Newton iterate; default the route's own.
         """
         blocks = self.blocks(mean, theta, basis=basis)
         sol = mean.solution
-        if self.resolvent == "series":
+        if (resolvent or self.resolvent) == "series":
             # the series is kept at the mean shift (no refresh), exactly the residual's
             return solve_eigen(mean.model.system, blocks, sol.eigenvalue, sol.eigenvector,
                                s=sol.eigenvector, method="series", series=mean.series,

@@ -99,18 +99,18 @@ class SampleTask:
     """
 
     def __init__(self, builder, case_path, uset: UncertainSet, route, quantity, flight,
-                 mode, terms):
+                 mode, terms, resolvent=None):
         self.builder = builder
         self.case_path = str(case_path)
         self.uset = uset.to_dict()
         self.route, self.quantity, self.flight = str(route), quantity, flight
-        self.mode, self.terms = mode, terms
+        self.mode, self.terms, self.resolvent = mode, terms, resolvent
 
     def __call__(self):
         model = self.builder(self.case_path)
         ctx = context(model, UncertainSet.from_dict(self.uset), route=self.route,
                       quantity=self.quantity, flight=self.flight, mode=self.mode,
-                      terms=self.terms)
+                      terms=self.terms, resolvent=self.resolvent)
         return _task(ctx)
 
 
@@ -126,7 +126,7 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
                 seed: int = 0, method: str = "random", flight=None, mode: int = 2,
                 path=None, resume: bool = False, workers: int = 1, scheduler=None,
                 progress=None, builder=None, terms: int = 4, ctx=None,
-                design=None) -> MonteCarloResult:
+                design=None, resolvent: str | None = None) -> MonteCarloResult:
     """Monte Carlo of ``quantity`` by ``route`` over ``n`` seeded samples of ``uset``.
 
     Parameters
@@ -146,9 +146,11 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
     ctx : a prebuilt UQContext for in-process runs (skips the mean solve)
     design : (n, p) parameter rows to evaluate instead of the seeded sample (e.g. Saltelli's
         design of :mod:`casflutter.uq.sobol`); ``method`` then names it in the store header
+    resolvent : "series" evaluates route 1+2 damping on the interface basis (no
+        factorisation per sample; :meth:`casflutter.stability.routes.Route.eigen`)
     """
     ctx = context(model, uset, route=route, quantity=quantity, flight=flight, mode=mode,
-                  terms=terms) if ctx is None else ctx
+                  terms=terms, resolvent=resolvent) if ctx is None else ctx
     theta = (sample(uset, n, method=method, seed=seed) if design is None
              else np.asarray(design, float).reshape(n, uset.size))
     fl = ctx.mean.flight
@@ -156,7 +158,8 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
               "parameters": [p.to_dict() for p in uset.parameters],
               "route": ctx.route.name, "design_hash": design_hash(theta),
               "quantity": quantity, "mode": int(mode), "speed": float(fl.speed),
-              "density": float(fl.density), "series_terms": int(terms)}
+              "density": float(fl.density), "series_terms": int(terms),
+              "resolvent": ctx.resolvent or ctx.route.resolvent}
     memory = {}
     store = None
     if path is not None:
@@ -177,7 +180,8 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
             raise ValueError(f"{what} needs a model built from a case file "
                              "(model.case.source_path) and a picklable builder "
                              "(casflutter.api.build_model) to rebuild it in each worker")
-        factory = SampleTask(builder, source, uset, ctx.route.name, quantity, fl, mode, terms)
+        factory = SampleTask(builder, source, uset, ctx.route.name, quantity, fl, mode, terms,
+                             ctx.resolvent)
     else:
         task = _task(ctx)
 

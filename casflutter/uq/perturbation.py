@@ -58,6 +58,9 @@ class UQContext:
     smap: StructureMap
     parameter: str
     flutter: object = None
+    #: the interface resolvent of the damping samples ("series": the interface basis;
+    #: None: the route's own)
+    resolvent: str | None = None
 
     def residual(self):
         return self.route.residual(self.mean)
@@ -66,7 +69,8 @@ class UQContext:
         """(value, converged, residual, message, frequency rad/s) at set vector theta."""
         full = self.smap.full(theta)
         if self.quantity == "damping":
-            sol = self.route.eigen(self.mean, full, tol=tol)
+            kw = {"resolvent": self.resolvent} if self.resolvent else {}
+            sol = self.route.eigen(self.mean, full, tol=tol, **kw)
             return (float(sol.eigenvalue_physical.real), bool(sol.success),
                     float(sol.residual_history[-1]), sol.message,
                     float(sol.eigenvalue_physical.imag))
@@ -87,17 +91,23 @@ class UQContext:
 
 
 def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
-            mode: int = 2, terms: int = 4) -> UQContext:
+            mode: int = 2, terms: int = 4, resolvent: str | None = None) -> UQContext:
     """Build the shared state: mean solution of structural ``mode`` (1-based) at the
     flight condition (default the case's), the route, and for "flutter" the mean Hopf
-    point (from the mean eigen-solution)."""
+    point (from the mean eigen-solution). ``resolvent`` "series" evaluates route 1+2
+    damping samples on the interface basis (:meth:`Route.eigen`)."""
+    if resolvent not in (None, "series", "exact"):
+        raise ValueError(f"resolvent: 'series', 'exact' or None, not {resolvent!r}")
     if quantity not in QUANTITIES:
         raise ValueError(f"unknown quantity {quantity!r}; choose from {QUANTITIES}")
     r = get_route(route, model)
     smap = StructureMap(model.structure, uset)
     mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms)
+    if resolvent is not None and r.name == "3":
+        raise RouteNotAvailableError("route 1+2+3 re-linearises at every sample: it has no "
+                                     "interface basis (resolvent)")
     ctx = UQContext(model=model, uset=uset, route=r, quantity=quantity, mean=mean,
-                    smap=smap, parameter=flutter_parameter(model))
+                    smap=smap, parameter=flutter_parameter(model), resolvent=resolvent)
     if quantity == "flutter" and r.name == "3":
         # the equilibrium re-solved at each step (Newton on the speed, secant otherwise)
         ctx.flutter = r.flutter(mean, parameter=ctx.parameter, on_failure="raise")
