@@ -354,8 +354,9 @@ def matching_note(model: Model, parameter: str, values) -> str:
 
 
 def track_case(model: Model, *, values=None, parameter=None, modes=None,
-               method: str = "exact"):
-    """Track the case's modes over its sweep (or the given values of ``parameter``).
+               method: str | None = None):
+    """Track the case's modes over its sweep (or the given values of ``parameter``) by
+    ``method`` (default the case's ``analyses.track.method``).
 
     Ascending or descending sweeps; tracking starts on the low-dynamic-pressure side.
     The Track's ``notes`` say when the analysis is not Mach-matched.
@@ -372,6 +373,7 @@ def track_case(model: Model, *, values=None, parameter=None, modes=None,
     if modes is None and model.case.analyses.track.modes is not None:
         modes = [j - 1 for j in model.case.analyses.track.modes]
     eigen = model.case.analyses.eigen
+    method = model.case.analyses.track.method if method is None else method
     tracked = track(model.system, model.basis, model.flight, parameter, values, modes=modes,
                     method=method, tol=eigen.tol, maxiter=eigen.maxiter,
                     max_step=model.case.analyses.track.max_step, terms=eigen.series_terms,

@@ -227,7 +227,7 @@ def _track(model, method=None):
     """Track the case's sweep by ``method`` (default the case's analyses.track.method)."""
     from casflutter.api import track_case
 
-    return track_case(model, method=method or model.case.analyses.track.method)
+    return track_case(model, method=method)
 
 
 def cmd_track(args):

@@ -563,8 +563,9 @@ def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, st
     every step). ``parameter`` "speed" (density fixed): Newton with the total first-order
     dRe lam/dU (structural rows exact, the equilibrium's move with q by a directional
     difference). Any other flight parameter (altitude at fixed Mach: q, U and rho all
-    move): secant iterations from ``value`` and a step of 1e-3 of it; the slope reported
-    and used for the sensitivities is the last secant slope (first order). ``start`` a
+    move): secant iterations from ``value`` (first step 1 % of it; steps cut to a quarter of
+    it); the slope reported and used for the sensitivities is the last secant slope (first
+    order). A value outside the flight envelope ends the iteration unconverged. ``start`` a
     previous Route3Flutter (warm start: value, eigenpair, equilibrium), else the mean
     solution and flight. With ``sensitivities``, dmu_F/dtheta_k = -Re(dlam/dtheta_k) /
     (dRe lam/dmu), dlam/dtheta_k by the first-order route 3 at the flutter point.
@@ -583,8 +584,16 @@ def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, st
     L = eqm.system.ref_length
     U = float(mean.flight.with_parameter(parameter, mu).speed)
     previous = None                                  # (mu, Re lam) of the secant
+    # a secant step longer than a quarter of the start value is not trusted (the damping
+    # curve bends between the start and the crossing): such steps are cut to it
+    max_step = 0.25 * abs(mu) + 1e-3
+    fl = mean.flight
     while True:
-        fl = mean.flight.with_parameter(parameter, mu)
+        try:
+            fl = mean.flight.with_parameter(parameter, mu)
+        except ValueError as exc:                    # e.g. an altitude outside ISA
+            message = f"{parameter} = {mu:.6g} is outside the flight envelope: {exc}"
+            break
         # lam_conv = lam_phys L/U: keep the physical eigenvalue for the start
         lam = lam * U / fl.speed
         U = float(fl.speed)
@@ -607,7 +616,8 @@ def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, st
         if it >= maxiter:
             break
         previous = (mu, lam.real)
-        mu = mu - lam.real / dg if np.isfinite(dg) else mu * (1.0 + 1e-3) + 1e-3
+        step = -lam.real / dg if np.isfinite(dg) else 0.01 * abs(mu) + 0.01
+        mu = mu + float(np.clip(step, -max_step, max_step))
         it += 1
     grad = None
     if ok and sensitivities:
