@@ -75,6 +75,13 @@ DEFAULT_SIZES = (10_000, 100_000)
 QUICK_SIZE = 2_000
 DEFAULT_OUT = ROOT / "benchmarks" / "out" / "stability.json"
 DEFAULT_BACKEND = "superlu"
+#: relative offset of the issue's "2 % guess" (a direction off both axes)
+GUESS_OFFSET = 0.02 * np.exp(0.7j)
+#: the 40-point tracks timed: (record name, method, series truncation target)
+TRACKS = (("series", "series", None), ("series_1e-6", "series", 1e-6),
+          ("series_1e-4", "series", 1e-4), ("exact", "exact", None))
+#: points of the V-g sweep of the eigs baseline of the Hopf solve
+VG_POINTS = 20
 
 
 # --------------------------------------------------------------------------- problem
@@ -270,20 +277,28 @@ def hopf(ops, transfer, model, speed0, lam0, p0, mode, *, backend: str = DEFAULT
 
 
 def track_sweep(ops, transfer, model, mode, method: str, *, points: int = 40,
-                backend: str = DEFAULT_BACKEND) -> dict:
-    """A ``points``-point speed track (120..150 m/s) of the flutter mode on a fresh system."""
+                series_tol: float | None = None, backend: str = DEFAULT_BACKEND) -> dict:
+    """A ``points``-point speed track (120..150 m/s) of the flutter mode on a fresh system;
+    ``series_tol`` the series truncation target of method "series" (default: the 1e-10
+    tracking tolerance)."""
     from casflutter.stability.tracking import track
 
     system = CoupledSystem(ops, transfer, backend=backend)
     t0 = time.perf_counter()
     tr = track(system, model.basis, model.flight, "speed", np.linspace(120.0, 150.0, points),
-               modes=[mode], method=method, tol=1e-10, divergence=False)
+               modes=[mode], method=method, tol=1e-10, divergence=False,
+               series_tol=series_tol)
     wall = time.perf_counter() - t0
     lu, solves = system.resolvent.counter.snapshot()
     onset = [c.value for c in tr.crossings if c.kind == "onset"]
-    return {"success": bool(tr.success), "points": points, "wall": wall, "lu": int(lu),
-            "solves": int(solves), "onset": onset[0] if onset else None,
+    checked = None if tr.series_only is None else ~tr.series_only[:, 0]
+    return {"success": bool(tr.success), "points": points, "series_tol": series_tol,
+            "wall": wall, "lu": int(lu), "solves": int(solves),
+            "onset": onset[0] if onset else None,
             "series_only": None if tr.series_only is None else int(tr.series_only.sum()),
+            "checked_residual_max": (None if checked is None
+                                     else float(tr.residuals[checked, 0].max())),
+            "checked": None if checked is None else np.nonzero(checked)[0].tolist(),
             "eigenvalues": tr.eigenvalues[:, 0]}
 
 
@@ -329,6 +344,81 @@ def eigs_secant_flutter(ops, transfer, model, speed0, lam0, *, k: int = 1,
             "lu": lu, "solves": solves}
 
 
+def eigs_vg_bisection(ops, transfer, model, lam0, *, speeds, rtol: float = 1e-10,
+                      k: int = 1, backend: str = DEFAULT_BACKEND) -> dict:
+    """Baseline flutter search of the classical kind: a V-g sweep with one eigs call per
+    speed of ``speeds`` (each shifted at the previous eigenvalue), then bisection on the
+    sign of Re lam(U) in the first bracket until it is narrower than 2 rtol U (the
+    midpoint within rtol U: the Hopf solve's tolerance)."""
+    system = CoupledSystem(ops, transfer)
+    b = model.basis
+    t0 = time.perf_counter()
+    count = {"lu": 0, "solves": 0, "calls": 0}
+
+    def evaluate(U, guess):
+        blocks = system.blocks(b.omega, b.phi, b.damping, model.flight.with_parameter("speed", U))
+        r = eigs_baseline(ops, blocks, guess, k=k, backend=backend)
+        count["lu"] += r["lu"]
+        count["solves"] += r["solves"]
+        count["calls"] += 1
+        return r["eigenvalue"]
+
+    speeds = np.asarray(speeds, float)
+    # convective eigenvalues scale roughly like 1/U: the previous one, rescaled, is the shift
+    lam_ref, U_ref = complex(lam0), float(speeds[0])
+    sweep = []
+    for U in speeds:
+        lam = evaluate(U, lam_ref * U_ref / U)
+        sweep.append(lam)
+        lam_ref, U_ref = lam, U
+    re = np.array([z.real for z in sweep])
+    brackets = np.nonzero(np.sign(re[:-1]) != np.sign(re[1:]))[0]
+    if not brackets.size:
+        return {"success": False, "speed": float("nan"), "eigs_calls": count["calls"],
+                "wall": time.perf_counter() - t0, "lu": count["lu"], "solves": count["solves"]}
+    i = int(brackets[0])
+    lo, hi, lam_lo = speeds[i], speeds[i + 1], sweep[i]
+    sign_lo = np.sign(re[i])
+    while hi - lo > 2 * rtol * lo:
+        mid = 0.5 * (lo + hi)
+        lam = evaluate(mid, lam_lo * lo / mid)
+        if np.sign(lam.real) == sign_lo:
+            lo, lam_lo = mid, lam
+        else:
+            hi = mid
+    U = 0.5 * (lo + hi)
+    return {"success": True, "speed": float(U), "sweep_points": int(speeds.size),
+            "bisections": count["calls"] - int(speeds.size), "eigs_calls": count["calls"],
+            "wall": time.perf_counter() - t0, "lu": count["lu"], "solves": count["solves"]}
+
+
+def unit_costs(ops, sigma: complex, *, repeats: int = 10, backend: str = DEFAULT_BACKEND) -> dict:
+    """Wall time of one LU of A_ff - sigma I and of one solve (plain and transposed) with
+    it: the units of the floor arithmetic in benchmarks/README.md."""
+    n = ops.A_ff.shape[0]
+    shifted = (ops.A_ff.astype(complex) - complex(sigma) * sp.identity(n, format="csc")).tocsc()
+    t0 = time.perf_counter()
+    lu = factorize(shifted, backend)
+    t_lu = time.perf_counter() - t0
+    v = np.random.default_rng(1).standard_normal(n) + 0j
+    out = {"lu_s": t_lu}
+    for trans in ("N", "T"):
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            lu.solve(v, trans)
+        out[f"solve_{trans}_s"] = (time.perf_counter() - t0) / repeats
+    out["lu_in_solves"] = t_lu / out["solve_N_s"]
+    return out
+
+
+def load_average() -> list:
+    """The 1-, 5- and 15-minute load averages (the machine is shared)."""
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        return []
+
+
 def flutter_mode_start(model, speed: float):
     """Strip-only eigenpair of the least damped mode at ``speed``: (mode, lam, p)."""
     b = model.basis
@@ -359,26 +449,45 @@ def run_size(model, n_f: int, *, speed: float, start, strength: float, lines: in
     blocks = CoupledSystem(ops, transfer).blocks(b.omega, b.phi, b.damping, flight)
     setup = time.perf_counter() - t0
 
+    load_start = load_average()
     baseline = eigs_baseline(ops, blocks, lam_g, k=eigs_k, backend=backend)
-    methods = ["exact", "chord"] + (["series"] if series else [])
+    units = unit_costs(ops, lam_g, backend=backend)
+    methods = ["exact", "chord", "lagged"] + (["series"] if series else [])
     newton = {m: schur_eigen(ops, transfer, blocks, lam_g, p_g, m, tol=tol, backend=backend,
                              eigenvalues=spectrum) for m in methods}
+    # the issue's target case: a guess 2 % off the eigenvalue, eigs from the same guess
+    guess_2 = baseline["eigenvalue"] * (1.0 + GUESS_OFFSET)
+    baseline_2 = eigs_baseline(ops, blocks, guess_2, k=eigs_k, backend=backend)
+    newton_2 = {m: schur_eigen(ops, transfer, blocks, guess_2, p_g, m, tol=tol,
+                               backend=backend, eigenvalues=spectrum)
+                for m in ("exact", "lagged")}
     exact = newton["exact"]
     fp = hopf(ops, transfer, model, speed, exact["eigenvalue"], exact["eigenvector"], mode,
               backend=backend)
-    tracks = {m: track_sweep(ops, transfer, model, mode, m, backend=backend)
-              for m in ("series", "exact")}
-    diff = float(np.max(np.abs(tracks["series"].pop("eigenvalues")
-                               - tracks["exact"].pop("eigenvalues"))
-                        / np.abs(lam_g) * ops.ref_length / speed))
-    for m, r in tracks.items():
+    tracks = {name: track_sweep(ops, transfer, model, mode, m, series_tol=stol, backend=backend)
+              for name, m, stol in TRACKS}
+    exact_track = tracks["exact"]["eigenvalues"]
+    for name, r in tracks.items():
         r["wall_ratio_vs_eigs"] = r["wall"] / baseline["wall"]
-    tracks["series_vs_exact_rel"] = diff
+        r["lu_ratio_vs_eigs"] = r["lu"] / baseline["lu"]
+        r["solve_ratio_vs_eigs"] = r["solves"] / baseline["solves"]
+    for name, r in tracks.items():
+        err = np.abs(r.pop("eigenvalues") - exact_track) / np.abs(exact_track)
+        if r["checked"] is not None:
+            mask = np.zeros(err.size, bool)
+            mask[r["checked"]] = True
+            r["rel_diff_vs_exact_checked"] = float(err[mask].max())
+            r["rel_diff_vs_exact_series_only"] = float(err[~mask].max()) if (~mask).any() else 0.0
+            r["onset_rel_diff_vs_exact"] = abs(r["onset"] - tracks["exact"]["onset"]) / \
+                tracks["exact"]["onset"]
     # the previous default, CasADi's exact Newton (one LU per iterate), in the same run
     fp_newton = hopf(ops, transfer, model, speed, exact["eigenvalue"], exact["eigenvector"],
                      mode, backend=backend, method="newton")
     secant = eigs_secant_flutter(ops, transfer, model, speed, exact["eigenvalue"], k=eigs_k,
                                  backend=backend)
+    vg = eigs_vg_bisection(ops, transfer, model, exact["eigenvalue"] * speed / 120.0,
+                           speeds=np.linspace(120.0, 150.0, VG_POINTS), k=eigs_k,
+                           backend=backend)
     # the Hopf eigenvalue on the imaginary axis of the full matrix (eigs at the Hopf speed)
     at_hopf = eigs_baseline(ops, CoupledSystem(ops, transfer).blocks(
         b.omega, b.phi, b.damping, model.flight.with_parameter("speed", fp["speed"])),
@@ -394,6 +503,15 @@ def run_size(model, n_f: int, *, speed: float, start, strength: float, lines: in
                         lu_ratio=r["lu"] / baseline["lu"],
                         solve_ratio=r["solves"] / baseline["solves"],
                         approximate=(m == "series"))
+    eigen_2 = {"guess": [guess_2.real, guess_2.imag], "offset": abs(GUESS_OFFSET),
+               "eigs": {key: baseline_2[key] for key in ("wall", "lu", "solves")}}
+    eigen_2["eigs"]["rel_diff_vs_eigs"] = _rel(baseline_2["eigenvalue"], lam_ref)
+    for m, r in newton_2.items():
+        eigen_2[m] = {key: r[key] for key in ("success", "iterations", "wall", "lu", "solves")}
+        eigen_2[m].update(rel_diff_vs_eigs=_rel(r["eigenvalue"], baseline_2["eigenvalue"]),
+                          wall_ratio=r["wall"] / baseline_2["wall"],
+                          lu_ratio=r["lu"] / baseline_2["lu"],
+                          solve_ratio=r["solves"] / baseline_2["solves"])
     hopf_rec = dict(fp)
     hopf_rec.update(
         wall_ratio_vs_eigs=fp["wall"] / baseline["wall"],
@@ -405,7 +523,9 @@ def run_size(model, n_f: int, *, speed: float, start, strength: float, lines: in
         rel_diff_speed_vs_secant=abs(fp["speed"] - secant["speed"]) / secant["speed"],
         eigs_at_hopf=[at_hopf["eigenvalue"].real, at_hopf["eigenvalue"].imag],
         rel_diff_vs_eigs_at_hopf=_rel(1j * fp["kappa"], at_hopf["eigenvalue"]),
-        real_part_rel=abs(at_hopf["eigenvalue"].real) / abs(at_hopf["eigenvalue"]))
+        real_part_rel=abs(at_hopf["eigenvalue"].real) / abs(at_hopf["eigenvalue"]),
+        wall_ratio_vs_vg=fp["wall"] / vg["wall"],
+        rel_diff_speed_vs_vg=abs(fp["speed"] - vg["speed"]) / vg["speed"])
     newton_rec = dict(fp_newton)
     newton_rec.update(wall_ratio_vs_secant=fp_newton["wall"] / secant["wall"],
                       rel_diff_speed_vs_hopf=abs(fp_newton["speed"] - fp["speed"]) / fp["speed"])
@@ -419,8 +539,9 @@ def run_size(model, n_f: int, *, speed: float, start, strength: float, lines: in
     return {"n_f": int(n_f), "n_fluid_total": int(ops.n_fluid), "n_interface": ops.n_interface,
             "n_modes": b.n_modes, "n_full": baseline["n"], "speed": speed, "mode": mode + 1,
             "guess": [lam_g.real, lam_g.imag], "setup_wall": setup, "problem": info,
-            "eigs": base_rec, "eigen": eigen, "hopf": hopf_rec, "hopf_newton": newton_rec,
-            "track": tracks,
+            "load_average": {"start": load_start, "end": load_average()},
+            "unit_costs": units, "eigs": base_rec, "eigen": eigen, "eigen_2pct": eigen_2,
+            "hopf": hopf_rec, "hopf_newton": newton_rec, "track": tracks, "eigs_vg": vg,
             "eigs_secant": {k: v for k, v in secant.items()}, "agreement": agreement}
 
 
@@ -457,13 +578,38 @@ def table(record: dict) -> str:
                      f"{q['solves']:8d}{q['iterations']:4d}{q['wall'] / e['wall']:11.2f}"
                      f"{q['lu'] / e['lu']:9.2f}{q['solves'] / e['solves']:10.2f}"
                      f"{q['rel_diff_speed_vs_hopf']:11.1e}")
-        for m in ("series", "exact"):
-            t = r["track"][m]
-            name = f"{t['points']}-point track {m}"
-            lines.append(f"  {name:<30}"
+        for name, t in r["track"].items():
+            label = f"{t['points']}-point track {name}"
+            diff = t.get("rel_diff_vs_exact_checked")
+            lines.append(f"  {label:<30}"
                          f"{t['wall']:9.3f}{t['lu']:5d}{t['solves']:8d}{'':>4}"
                          f"{t['wall_ratio_vs_eigs']:11.2f}{t['lu'] / e['lu']:9.2f}"
-                         f"{t['solves'] / e['solves']:10.2f}")
+                         f"{t['solves'] / e['solves']:10.2f}"
+                         + ("" if diff is None else f"{diff:11.1e}  (series-only "
+                            f"{t['rel_diff_vs_exact_series_only']:.1e})"))
+        g = r["eigen_2pct"]
+        ge = g["eigs"]
+        lines.append(f"  from a {100 * g['offset']:.0f} % guess:")
+        lines.append(f"  {'  eigs shift-invert':<30}{ge['wall']:9.3f}{ge['lu']:5d}"
+                     f"{ge['solves']:8d}{'':>4}{1.0:11.2f}{1.0:9.2f}{1.0:10.2f}"
+                     f"{ge['rel_diff_vs_eigs']:11.1e}")
+        for m in ("exact", "lagged"):
+            q = g[m]
+            lines.append(f"  {'  Schur Newton ' + m:<30}{q['wall']:9.3f}{q['lu']:5d}"
+                         f"{q['solves']:8d}{q['iterations']:4d}{q['wall_ratio']:11.2f}"
+                         f"{q['lu_ratio']:9.2f}{q['solve_ratio']:10.2f}"
+                         f"{q['rel_diff_vs_eigs']:11.1e}")
+        v = r["eigs_vg"]
+        lines.append(f"  {'eigs V-g + bisection':<30}{v['wall']:9.3f}{v['lu']:5d}"
+                     f"{v['solves']:8d}{v['eigs_calls']:4d}{v['wall'] / e['wall']:11.2f}"
+                     f"{v['lu'] / e['lu']:9.2f}{v['solves'] / e['solves']:10.2f}")
+        u = r["unit_costs"]
+        lines.append(f"  unit costs: LU {u['lu_s']:.3f} s, solve {u['solve_N_s'] * 1e3:.1f} ms "
+                     f"(transposed {u['solve_T_s'] * 1e3:.1f} ms), LU = {u['lu_in_solves']:.0f} "
+                     f"solves; load average {r['load_average']['start']} -> "
+                     f"{r['load_average']['end']}")
+        lines.append(f"  Hopf / eigs V-g sweep + bisection: wall {h['wall_ratio_vs_vg']:.3f} "
+                     f"(speeds differ by {h['rel_diff_speed_vs_vg']:.1e})")
         lines.append(f"  Hopf / eigs-secant: wall {h['wall_ratio_vs_secant']:.2f}, LU "
                      f"{h['lu_ratio_vs_secant']:.2f}, solves {h['solve_ratio_vs_secant']:.2f}; "
                      f"flutter {h['speed']:.4f} m/s, {h['frequency']:.4f} rad/s (strip only "

@@ -8,9 +8,14 @@ Three methods, chosen by name:
               the residual's; a chord method);
 ``"series"``  series residual and Jacobian (no LU at all once the series exists). The
               shift is refreshed (one LU) when |lam - lam0|/d exceeds ``refresh_ratio``.
-``"modal"``   the same on the modal series G_k (2m solves a term instead of 2 n_if, for
+``"modal"``   the same on the modal series G_k (m solves a term instead of 2 n_if, for
               fixed mode shapes), extended from its measured tail until the truncation is
-              below ``tol``; ``EigenSolution._series`` carries it to the next solve.
+              below ``series_tol``; ``EigenSolution._series`` carries it to the next solve.
+``"lagged"``  exact residual without a factorisation per iterate: S(lam) p by one FGMRES
+              solve preconditioned by the LU at the start lam0; Jacobian from the exact
+              S(lam0), S'(lam0) carried to lam to first order (one LU, 3m solves, then a
+              few solves an iterate; the anchor moves to the iterate, one LU, if the
+              residual stops falling by half).
 """
 
 from __future__ import annotations
@@ -34,8 +39,9 @@ def initial_guess(blocks, mode: int):
     return lam0, p0
 
 
-def _exact(system, blocks, lam, state):
-    return system.schur(lam, blocks, derivative=True)
+def _exact(system, blocks, lam, p, state):
+    S, dS = system.schur(lam, blocks, derivative=True)
+    return S @ p, S, dS
 
 
 def _series_matrices(system, blocks, lam, state):
@@ -51,23 +57,48 @@ def _series_matrices(system, blocks, lam, state):
     return S, dS
 
 
-def _modal_series(system, blocks, lam, state):
+def _series(system, blocks, lam, p, state):
+    S, dS = _series_matrices(system, blocks, lam, state)
+    return S @ p, S, dS
+
+
+def _modal_series(system, blocks, lam, p, state):
     """S and dS/dlam from the modal series G(lam) ~ sum (lam - lam0)^k G_k (fixed shapes):
-    no LU until the iterate leaves the refresh ratio (then one, at the iterate)."""
+    no LU until the iterate leaves the refresh ratio (then one, at or ahead of the iterate)."""
     series = state["series"]
     stale = (not isinstance(series, ProjectedSeries)
              or series.phi_if.shape != blocks.phi_if.shape
              or not np.array_equal(series.phi_if, blocks.phi_if)
              or series.decay(lam) > state["refresh_ratio"])
     if stale:
-        series = system.resolvent.projected_series(lam, blocks.phi_if, state["terms"])
-        state["series"] = series
-        state["refreshes"] += 1
+        series = _new_modal_series(system, blocks, lam, state)
+    S, dS = _modal_matrices(system, blocks, lam, series)
+    return S @ p, S, dS
+
+
+def _modal_matrices(system, blocks, lam, series):
+    """S(lam) and dS/dlam (2m, 2m) from a modal series."""
     m = blocks.phi_if.shape[1]
     S = system.schur_from_G(blocks, series.evaluate(lam))
     dS = np.zeros_like(S)
     dS[m:, :] = -blocks.coupling @ series.derivative(lam)
     return S, dS
+
+
+def _new_modal_series(system, blocks, lam, state):
+    """A modal series about lam (one LU), or ahead of it along ``state["lead"]`` (a unit
+    complex direction: where a continuation goes next) by half the refresh radius of the
+    old series, so that one shift serves more of the path."""
+    old, shift = state["series"], complex(lam)
+    lead = state.get("lead")
+    if (lead is not None and isinstance(old, ProjectedSeries) and old.terms >= 2
+            and np.array_equal(old.phi_if, blocks.phi_if)):
+        last, before = (np.linalg.norm(G) for G in old.coefficients[-1:-3:-1])
+        if last > 0:   # ||G_K-2|| / ||G_K-1||: the measured convergence radius d
+            shift = shift + lead * 0.5 * state["refresh_ratio"] * before / last
+    state["series"] = system.resolvent.projected_series(shift, blocks.phi_if, state["terms"])
+    state["refreshes"] += 1
+    return state["series"]
 
 
 def _modal_tail_ok(system, blocks, lam, p, state, tol) -> bool:
@@ -76,23 +107,60 @@ def _modal_tail_ok(system, blocks, lam, p, state, tol) -> bool:
     scale = np.linalg.norm(blocks.coupling, 2) * np.linalg.norm(p)
     done = state["series"].refine(lam, 0.1 * tol / scale)
     if done is None:
-        state["series"] = system.resolvent.projected_series(lam, blocks.phi_if, state["terms"])
-        state["refreshes"] += 1
+        _new_modal_series(system, blocks, lam, state)
     return bool(done)
 
 
-def _chord(system, blocks, lam, state):
-    """Exact residual matrix S; Jacobian from the series (its S and dS/dlam)."""
+def _chord(system, blocks, lam, p, state):
+    """Exact residual; Jacobian from the series (its S and dS/dlam)."""
     S_series, dS = _series_matrices(system, blocks, lam, state)
-    return system.schur(lam, blocks), dS, S_series
+    return system.schur(lam, blocks) @ p, S_series, dS
 
 
-METHODS = {"exact": _exact, "chord": _chord, "series": _series_matrices,
-           "modal": _modal_series}
+def _lagged(system, blocks, lam, p, state):
+    """Exact S(lam) p by one LU-free solve near the anchor (the LU at the start or at the
+    last re-anchored iterate). Jacobian: S(lam0) + (lam - lam0) S'(lam0), exact at the
+    anchor (2m + m solves), or, given a modal series of these shapes, the series' S(lam)
+    (accurate to its truncation, which only slows the chord; no solves)."""
+    ops, res = system.operators, system.resolvent
+    m = blocks.phi_if.shape[1]
+    series = state["series"]
+    if isinstance(series, ProjectedSeries) and np.array_equal(series.phi_if, blocks.phi_if):
+        if state.get("anchor") is None:
+            state["anchor"] = (complex(lam if state["near"] is None else state["near"]),
+                               None, None)
+        lam0 = state["anchor"][0]
+        S_jac, dS = _modal_matrices(system, blocks, lam, series)
+        x0 = None
+    else:
+        if state.get("anchor") is None:
+            # the projected block (2m + m solves) also caches X0 = R0 A_fs for the starts
+            G0, dG0 = res.projected(lam, blocks.phi_if, derivative=True)
+            dS0 = np.zeros((2 * m, 2 * m), complex)
+            dS0[m:, :] = -blocks.coupling @ dG0
+            state["anchor"] = (complex(lam), system.schur_from_G(blocks, G0), dS0)
+            state["refreshes"] += 1
+        lam0, S0, dS = state["anchor"]
+        if lam == lam0:   # S0 is exact here
+            return S0 @ p, S0, dS
+        S_jac = S0 + (lam - lam0) * dS
+        # the anchor's solution block X0 = R0 A_fs gives the zeroth-order start R0 A_fs p
+        x0 = res.modal_solution(lam0, blocks.phi_if) @ p
+    a_fs_p = ops.B0 @ (blocks.phi_if @ p[:m]) + ops.B1 @ (blocks.phi_if @ p[m:])
+    w = res.solve_near(lam, a_fs_p, lam0, x0=x0)
+    Sp = blocks.A_ss @ p
+    Sp[m:] -= blocks.coupling @ (blocks.phi_if.T @ (ops.C @ w))
+    return Sp, S_jac, dS
+
+
+METHODS = {"exact": _exact, "chord": _chord, "series": _series, "modal": _modal_series,
+           "lagged": _lagged}
 
 
 def solve_eigen(system, blocks, lam0: complex, p0, *, method: str = "exact", s=None,
                 series=None, terms: int = 2, refresh_ratio: float = 0.3, tol: float = 1e-10,
+                series_tol: float | None = None, lead: complex | None = None,
+                anchor: complex | None = None,
                 maxiter: int = 30, fluid: bool = False,
                 on_failure: str = "return") -> EigenSolution:
     """Newton for one eigenpair of S(lam) p = lam p.
@@ -104,8 +172,16 @@ def solve_eigen(system, blocks, lam0: complex, p0, *, method: str = "exact", s=N
     lam0, p0 : starting eigenvalue (convective time) and eigenvector (2m,)
     method : key of :data:`METHODS`
     s : normalisation vector (default p0); the solution satisfies s^H p = 1
-    series : SeriesCoefficients to start from (methods "chord" and "series")
+    series : SeriesCoefficients to start from (methods "chord" and "series"), a
+        ProjectedSeries (methods "modal" and "lagged": its Jacobian)
     tol : on the 2-norm of the residual [E; s^H p - 1]
+    series_tol : method "modal": the modal series is extended until its estimated
+        truncation is below this (default ``tol``); a looser value is an approximate
+        solution (the residual is then that of the series model)
+    lead : method "modal": the direction (complex, any modulus) in which lam will move
+        next (a continuation's predictor); a new series is centred ahead of lam along it
+    anchor : method "lagged" with a modal ``series``: the shift whose LU preconditions
+        the residual solves (default lam0; e.g. the series' own shift, already factored)
     fluid : also return the fluid part w_f = (lam I - A_ff)^-1 A_fs p_s (one more solve)
     """
     try:
@@ -119,29 +195,33 @@ def solve_eigen(system, blocks, lam0: complex, p0, *, method: str = "exact", s=N
     p = p / np.vdot(s, p)
     lam = complex(lam0)
     n = p.size
-    state = {"series": series, "terms": terms, "refresh_ratio": refresh_ratio, "refreshes": 0}
+    state = {"series": series, "terms": terms, "refresh_ratio": refresh_ratio, "refreshes": 0,
+             "lead": None if lead is None or lead == 0 else complex(lead) / abs(lead),
+             "near": anchor}
     history = []
     success = False
     iteration = 0
+    series_tol = tol if series_tol is None else series_tol
+    previous = np.inf
     for iteration in range(maxiter + 1):
-        out = step_matrices(system, blocks, lam, state)
-        if method == "chord":
-            S, dS, S_jac = out
-        else:
-            S, dS = out
-            S_jac = S
-        residual = np.concatenate([S @ p - lam * p, [np.vdot(s, p) - 1.0]])
+        Sp, S_jac, dS = step_matrices(system, blocks, lam, p, state)
+        residual = np.concatenate([Sp - lam * p, [np.vdot(s, p) - 1.0]])
         norm = float(np.linalg.norm(residual))
         history.append(norm)
         if not np.isfinite(norm):
             break
         if norm <= tol:
-            if method != "modal" or _modal_tail_ok(system, blocks, lam, p, state, tol):
+            if method != "modal" or _modal_tail_ok(system, blocks, lam, p, state, series_tol):
                 success = True
                 break
             continue
         if iteration == maxiter:
             break
+        if method == "lagged" and norm > 0.5 * previous:
+            # the chord stalls: re-anchor at this iterate (one LU), its exact Jacobian
+            state["anchor"], state["series"], state["near"] = None, None, None
+            Sp, S_jac, dS = step_matrices(system, blocks, lam, p, state)
+        previous = norm
         J = np.zeros((n + 1, n + 1), complex)
         J[:n, :n] = S_jac - lam * np.eye(n)
         J[:n, n] = dS @ p - p

@@ -121,10 +121,11 @@ def _newton_series(problem, x0, par, *, tol, shift: complex, terms: int = 4,
     """Hopf Newton on the modal series of the resolvent, verified by the exact residual.
 
     Newton runs on the series G(lam) ~ sum (lam - lam0)^k G_k about the damped start lam0
-    (one LU, 2m solves a term) until its residual is below tol/10; the series is extended
+    (one LU, 2m solves and m a term) until its residual is below tol/10; the series is extended
     (solves, no LU) while its measured tail is above that, and the exact residual is then
-    evaluated once (one LU at i kappa). If it fails, the series moves to i kappa (reusing
-    that LU) and Newton continues: typically 2 or 3 LUs in all.
+    evaluated once (one solve: FGMRES on the series' LU when i kappa is near its shift,
+    else an LU at i kappa). If it fails, the series moves to i kappa and Newton
+    continues: typically 1 or 2 LUs in all.
     """
     residual, system = problem.residual, problem.residual.system
     n_theta = problem.n_theta
@@ -214,8 +215,13 @@ def _newton_series(problem, x0, par, *, tol, shift: complex, terms: int = 4,
                     break
             if not np.all(np.isfinite(x)):
                 return x, False, history or [float("inf")], iterations, "Newton diverged"
-            F_exact, _ = evaluate(x, system.resolvent.projected(lam, phi_if))
-            history.append(float(np.linalg.norm(F_exact)))
+            # the exact residual needs one solve, on the series' LU when i kappa is near
+            # its shift (FGMRES), else on an LU at i kappa
+            p = x[:n] + 1j * x[n:2 * n]
+            E = system.eigen_residual(lam, b, p, anchor=series.check_anchor(lam))
+            nrm = np.vdot(s, p) - 1.0
+            history.append(float(np.linalg.norm(np.concatenate(
+                [E.real, E.imag, [nrm.real, nrm.imag]]))))
             if history[-1] <= tol:
                 return x, True, history, iterations, ""
             series = system.resolvent.projected_series(lam, phi_if, terms)

@@ -20,6 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from casflutter.krylov import fgmres
 from casflutter.linalg import ShiftedSolver
 
 __all__ = ["Resolvent", "SeriesCoefficients", "ProjectedSeries", "InterfaceResolventCallback",
@@ -55,6 +56,15 @@ class SeriesCoefficients(_Taylor):
         return abs(lam - self.shift) / self.radius
 
 
+#: relative residual of the LU-free "exact" solves of :meth:`Resolvent.solve_near` (the LU
+#: solves they stand in for are checked to a backward error of 1e-8 and reach ~1e-15)
+NEAR_RTOL = 1e-13
+
+#: an exact solve at lam is preconditioned by the LU of a series' shift (no new LU) when
+#: FGMRES is predicted to need at most this many iterations (a sparse LU costs ~20-60
+#: solves on the benchmarks' fluid blocks), otherwise it is factored at lam
+CHECK_ITERATIONS = 12
+
 #: the most terms a modal series grows to before its shift is moved instead
 MAX_SERIES_TERMS = 24
 
@@ -64,8 +74,11 @@ class ProjectedSeries(_Taylor):
     """Taylor coefficients G_k = Phi_if^T C R0^{k+1} [B0 Phi_if, B1 Phi_if] (m, 2m) of the
     modal resolvent about ``shift``, extensible term by term.
 
-    The modal-space series (2m solves a term) for fixed mode shapes, instead of the
-    interface one (2 n_if a term). ``extend`` adds terms with the LU of the shift (no new
+    The modal-space series for fixed mode shapes, instead of the interface one (2 n_if
+    solves a term). The powers of R0 are carried on the left, G_k = Y_k^T X with
+    X = R0 [B0 Phi_if, B1 Phi_if] (2m solves, once) and Y_k = (R0^T)^k C^T Phi_if, so a
+    term costs m transposed solves rather than the 2m of the right-hand recursion (same
+    coefficients to round-off). ``extend`` adds terms with the LU of the shift (no new
     factorisation); ``truncation_error(lam)`` estimates the neglected tail from the ratio of
     the last two terms (geometric tail), inf where the terms do not decay.
     """
@@ -74,23 +87,26 @@ class ProjectedSeries(_Taylor):
     shift: complex
     phi_if: np.ndarray
     coefficients: list = field(default_factory=list)
-    _block: np.ndarray | None = field(default=None, repr=False)
+    _right: np.ndarray | None = field(default=None, repr=False)   # X (n_f, 2m)
+    _left: np.ndarray | None = field(default=None, repr=False)    # Y_K (n_f, m)
 
     def __post_init__(self):
-        ops = self.resolvent.operators
-        self._left = np.asarray(self.resolvent._C.T @ self.phi_if)   # C^T Phi_if (n_f, m)
-        if self._block is None:
-            self._block = np.hstack([ops.B0 @ self.phi_if, ops.B1 @ self.phi_if])
+        if self._left is None:
+            self._left = np.asarray(self.resolvent._C.T @ self.phi_if)   # Y_0 = C^T Phi_if
+        if self._right is None:
+            self._right = self.resolvent.modal_solution(self.shift, self.phi_if)
 
     @property
     def terms(self) -> int:
         return len(self.coefficients)
 
     def extend(self, terms: int) -> "ProjectedSeries":
-        """Add ``terms`` coefficients (2m solves each, no factorisation)."""
+        """Add ``terms`` coefficients (m transposed solves each after the first, no
+        factorisation)."""
         for _ in range(terms):
-            self._block = self.resolvent.solver.solve(self.shift, self._block)
-            self.coefficients.append(self._left.T @ self._block)
+            if self.coefficients:
+                self._left = self.resolvent.solver.solve(self.shift, self._left, trans="T")
+            self.coefficients.append(self._left.T @ self._right)
         return self
 
     def decay(self, lam: complex) -> float:
@@ -116,6 +132,17 @@ class ProjectedSeries(_Taylor):
         extra = int(np.ceil(np.log(tolerance / tail) / np.log(ratio)))
         self.extend(int(np.clip(extra, 1, MAX_SERIES_TERMS - self.terms)))
         return False
+
+    def check_anchor(self, lam: complex, max_iterations: int = CHECK_ITERATIONS):
+        """The shift, if its LU can serve an exact solve at ``lam`` without a new one
+        (:meth:`Resolvent.solve_near` predicted to need at most ``max_iterations``
+        FGMRES iterations, each contracting the error by |lam - shift| / d), else None."""
+        ratio = self.decay(lam)
+        if ratio == 0.0:
+            return self.shift
+        if not 0.0 < ratio < 1.0:
+            return None
+        return self.shift if np.log(NEAR_RTOL) / np.log(ratio) <= max_iterations else None
 
     def truncation_error(self, lam: complex) -> float:
         """Estimated ||G(lam) - series(lam)|| (2-norm of the tail)."""
@@ -202,13 +229,32 @@ class Resolvent:
 
     def projected_series(self, shift: complex, phi_if, terms: int = 4) -> ProjectedSeries:
         """Modal series G_k about ``shift`` for mode shapes ``phi_if`` (n_if, m): one LU,
-        2m solves per term (see :class:`ProjectedSeries`)."""
+        2m solves and then m transposed solves per term (see :class:`ProjectedSeries`)."""
         return ProjectedSeries(self, complex(shift), np.asarray(phi_if)).extend(terms)
 
-    def projected(self, sigma: complex, phi_if, *, derivative: bool = False):
-        """G(sigma) = Phi_if^T C R [B0 Phi_if, B1 Phi_if] (m, 2m) with 2m solves
-        (and dG/dsigma with m transposed solves more); cheaper than
-        :meth:`interface` when 2m < 2 n_if."""
+    def solve_near(self, sigma: complex, rhs, anchor: complex, *, x0=None,
+                   rtol: float = NEAR_RTOL, maxiter: int = 40) -> np.ndarray:
+        """(A_ff - sigma I)^-1 rhs (n_f,) without a factorisation at sigma: FGMRES on the
+        exact shifted operator, right-preconditioned by the LU of the nearby ``anchor``
+        (one solve an iteration; the error contracts like |sigma - anchor| / d per
+        iteration, d the anchor's distance to the spectrum). The true relative residual is
+        checked (``rtol``); a solve that misses it is done by an LU at sigma instead, as is
+        every solve of the Krylov backend (its LU-free solve needs no anchor)."""
+        sigma, anchor = complex(sigma), complex(anchor)
+        rhs = np.asarray(rhs)
+        if sigma == anchor or self.backend == "krylov":
+            return self.solver.solve(sigma, rhs)
+        shifted = self.solver.shifted(sigma)
+        x, _, residual = fgmres(lambda v: shifted @ v, rhs,
+                                lambda v: self.solver.solve(anchor, v), rtol=rtol,
+                                restart=maxiter, maxiter=maxiter, x0=x0, dtype=complex)
+        if not residual <= rtol:
+            return self.solver.solve(sigma, rhs)
+        return x
+
+    def modal_solution(self, sigma: complex, phi_if) -> np.ndarray:
+        """X = (A_ff - sigma I)^-1 [B0 Phi_if, B1 Phi_if] (n_f, 2m): 2m solves, cached per
+        (sigma, Phi_if), so a series moved to a shift where G was just evaluated reuses it."""
         ops = self.operators
         phi_if = np.asarray(phi_if)
         key = ("P", complex(sigma), phi_if.shape, phi_if.tobytes())
@@ -217,7 +263,14 @@ class Resolvent:
                 self._cache.clear()
             rhs = np.hstack([ops.B0 @ phi_if, ops.B1 @ phi_if])
             self._cache[key] = self.solver.solve(sigma, rhs)
-        X = self._cache[key]
+        return self._cache[key]
+
+    def projected(self, sigma: complex, phi_if, *, derivative: bool = False):
+        """G(sigma) = Phi_if^T C R [B0 Phi_if, B1 Phi_if] (m, 2m) with 2m solves
+        (and dG/dsigma with m transposed solves more); cheaper than
+        :meth:`interface` when 2m < 2 n_if."""
+        phi_if = np.asarray(phi_if)
+        X = self.modal_solution(sigma, phi_if)
         left = np.asarray((self._C.T @ phi_if))                     # C^T Phi_if (n_f, m)
         G = left.T @ X
         if not derivative:

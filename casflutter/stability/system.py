@@ -123,6 +123,22 @@ class CoupledSystem:
         left = blocks.phi_if.T @ H
         return np.hstack([left[:, :n_if] @ blocks.phi_if, left[:, n_if:] @ blocks.phi_if])
 
+    def eigen_residual(self, lam: complex, blocks: ModalBlocks, p, *,
+                       anchor: complex | None = None) -> np.ndarray:
+        """S(lam) p - lam p (2m,) by the exact resolvent with one solve: only the vector
+        (A_ff - lam I)^-1 A_fs p is needed, not the 2m columns of S (the check of a
+        series solution). With ``anchor`` that vector is solved without an LU at lam
+        (:meth:`Resolvent.solve_near`, preconditioned by the anchor's LU)."""
+        ops = self.operators
+        m = blocks.phi_if.shape[1]
+        p = np.asarray(p, complex)
+        a_fs_p = ops.B0 @ (blocks.phi_if @ p[:m]) + ops.B1 @ (blocks.phi_if @ p[m:])
+        w = (self.resolvent.solver.solve(lam, a_fs_p) if anchor is None
+             else self.resolvent.solve_near(lam, a_fs_p, anchor))
+        out = blocks.A_ss @ p - lam * p
+        out[m:] -= blocks.coupling @ (blocks.phi_if.T @ (ops.C @ w))
+        return out
+
     def schur(self, lam: complex, blocks: ModalBlocks, *, derivative: bool = False):
         """S(lam) (2m, 2m) by the exact resolvent; with ``derivative`` also dS/dlam.
 

@@ -17,6 +17,7 @@ from casflutter.flight import (ALTITUDE_RANGE_KM, FLIGHT_PARAMETER_UNITS,
 from casflutter.results import Crossing, Track
 from casflutter.stability.divergence import dominant_mode, static_divergence
 from casflutter.stability.eigen import initial_guess, solve_eigen
+from casflutter.stability.schur import ProjectedSeries
 
 __all__ = ["track", "eigenvector_mac", "find_crossings", "divergence_crossings",
            "lead_in_value"]
@@ -88,7 +89,8 @@ def lead_in_value(flight, parameter: str, value: float) -> float:
 def track(system, basis, flight, parameter: str, values, *, modes=None,
           method: str = "exact", tol: float = 1e-10, maxiter: int = 30,
           max_halvings: int = 6, max_step: float | None = None, terms: int = 2,
-          refresh_ratio: float = 0.3, divergence: bool = True) -> Track:
+          refresh_ratio: float = 0.3, series_tol: float | None = None,
+          divergence: bool = True) -> Track:
     """Track eigenvalues of ``modes`` (0-based; default all) over ``values`` of ``parameter``.
 
     ``parameter`` is a flight parameter name understood by
@@ -101,8 +103,12 @@ def track(system, basis, flight, parameter: str, values, *, modes=None,
     the parameter); ``terms`` and ``refresh_ratio`` set the series of methods "chord" and
     "series". Method "series" tracks each mode on its own modal series (no LU between
     shift refreshes) and checks the exact residual at both ends and next to every
-    crossing (re-solving exactly where it fails); ``Track.series_only`` marks the points
-    that rest on the series alone. With ``divergence`` the static divergence values inside the sweep are found
+    crossing (re-solving where it fails by the "lagged" Newton: exact residuals on the LU
+    of the check, no further factorisation); ``Track.series_only`` marks the points that
+    rest on the series alone. ``series_tol`` (default ``tol``) is the truncation error
+    the series is grown to: a looser value makes the series-only points approximate (their
+    residual is the series model's) and saves series terms; the checked points are exact
+    either way. With ``divergence`` the static divergence values inside the sweep are found
     from S(0) (one solve at lam = 0). Returns eigenvalues in physical units (1/s).
     """
     values = np.asarray(values, dtype=float)
@@ -121,6 +127,7 @@ def track(system, basis, flight, parameter: str, values, *, modes=None,
     eigenvalues = np.full((values.size, n), np.nan + 1j * np.nan)
     residuals = np.full((values.size, n), np.nan)
     vectors = [None] * values.size
+    series_at = [None] * values.size     # the modal series each point was solved on
     converged = np.zeros((values.size, n), bool)
     counts = {"iterations": 0}
 
@@ -131,12 +138,13 @@ def track(system, basis, flight, parameter: str, values, *, modes=None,
     # "series" tracks on one modal series per mode, carried from point to point
     eigen_method = "modal" if method == "series" else method
 
-    def solve_all(blocks, guesses, normalisers, carried=None):
+    def solve_all(blocks, guesses, normalisers, carried=None, leads=None):
         carried = carried or [None] * len(guesses)
+        leads = leads or [None] * len(guesses)
         out = [solve_eigen(system, blocks, lam, p, s=s, method=eigen_method, tol=tol,
                            maxiter=maxiter, terms=terms, refresh_ratio=refresh_ratio,
-                           series=series)
-               for (lam, p), s, series in zip(guesses, normalisers, carried)]
+                           series=series, series_tol=series_tol, lead=lead)
+               for (lam, p), s, series, lead in zip(guesses, normalisers, carried, leads)]
         counts["iterations"] += sum(s.iterations for s in out)
         return out
 
@@ -164,8 +172,10 @@ def track(system, basis, flight, parameter: str, values, *, modes=None,
                            for a, b in zip(prev, pp)]
             else:
                 guesses = [(a.eigenvalue, a.eigenvector) for a in prev]
+            # a new series is centred ahead, along the predicted motion of each eigenvalue
             trial = solve_all(blocks_at(v_try), guesses, [a.eigenvector for a in prev],
-                              [a._series for a in prev])
+                              [a._series for a in prev],
+                              [g[0] - a.eigenvalue for g, a in zip(guesses, prev)])
             why = _failure(trial, guesses, MAX_JUMP)
             if why is None:
                 history.append((v_try, trial))
@@ -220,6 +230,7 @@ def track(system, basis, flight, parameter: str, values, *, modes=None,
         residuals[k] = [s.residual_history[-1] for s in final]
         converged[k] = [s.success for s in final]
         vectors[k] = np.column_stack([s.eigenvector for s in final])
+        series_at[k] = [s._series for s in final]
     mode_numbers = [j + 1 for j in modes]
     crossings = find_crossings(parameter, values, eigenvalues, mode_numbers,
                                pressures=pressures)
@@ -231,12 +242,15 @@ def track(system, basis, flight, parameter: str, values, *, modes=None,
             for j in range(n):
                 lam = eigenvalues[k, j] * blocks.time_scale
                 p = vectors[k][:, j]
-                S = system.schur(lam, blocks)
-                r = float(np.linalg.norm(S @ p - lam * p))
-                if r > 10 * tol:
-                    # the series solution is the start of an exact Newton solve
-                    sol = solve_eigen(system, blocks, lam, p, method="exact", tol=tol,
-                                      maxiter=maxiter)
+                series = series_at[k][j]
+                anchor = (series.check_anchor(lam) if isinstance(series, ProjectedSeries)
+                          else None)
+                r = float(np.linalg.norm(system.eigen_residual(lam, blocks, p, anchor=anchor)))
+                if r > tol:
+                    # the series solution starts a Newton solve on exact residuals,
+                    # anchored on the LU the check has just made
+                    sol = solve_eigen(system, blocks, lam, p, method="lagged", tol=tol,
+                                      maxiter=maxiter, series=series, anchor=anchor)
                     counts["iterations"] += sol.iterations
                     converged[k, j] = sol.success
                     r = sol.residual_history[-1]
