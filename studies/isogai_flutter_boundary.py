@@ -7,6 +7,11 @@ computed beside it (the low-Mach bridge). Writes a table (markdown + CSV + JSON)
 boundary figure and the tracking figures at one Mach to ``studies/out/isogai/``.
 
     python studies/isogai_flutter_boundary.py [--level coarse] [--machs 0.6 0.7 ...]
+        [--track-method series|exact] [--track-level coarse] [--no-axis-check]
+
+Each row also records where its time went: the model (steady Euler solve and operators),
+the track and the Hopf solve (wall s and LU counts), the eigs axis check and the strip
+model, with the load average of the shared machine.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import argparse
 import csv
 import dataclasses
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -30,25 +36,52 @@ from casflutter.api import build_model  # noqa: E402
 from casflutter.case import load_case  # noqa: E402
 from casflutter.errors import ConvergenceError  # noqa: E402
 from casflutter.results import format_number  # noqa: E402
+from casflutter.stability.eigen import solve_eigen  # noqa: E402
 from casflutter.stability.flutter import solve_flutter, start_from_track  # noqa: E402
 from casflutter.stability.tracking import track  # noqa: E402
 
 MACHS = (0.6, 0.7, 0.75, 0.8, 0.825, 0.85, 0.875, 0.9)
+#: per-Mach timings written to the table (s, LU counts)
+TIMING_KEYS = ("model_s", "track_s", "track_lu", "hopf_s", "hopf_lu", "axis_check_s",
+               "strip_s")
 
 
-def flutter_at(model, index_values):
-    """Track, then Hopf; returns (V_f, omega_f/omega_alpha, FlutterPoint, Track)."""
+def flutter_at(model, index_values, method="series", timings=None, track_model=None):
+    """Track (``method``), then Hopf; returns (V_f, omega_f/omega_alpha, FlutterPoint,
+    Track). ``timings`` (a dict) receives the wall time and LU count of both phases.
+
+    With ``track_model`` (the same case on a coarser grid) the track runs there, and its
+    damped eigenpair next to the onset is re-solved on ``model`` (Newton on exact
+    residuals from that start, one LU) to start the Hopf solve: the modal eigenvector does
+    not depend on the grid and the eigenvalue moves by ~1 % between levels."""
     structural = model.structural
     scale = structural.semichord * structural.omega_alpha * np.sqrt(structural.mu)
-    tracked = track(model.system, model.basis, model.flight, "speed", scale * index_values)
+    tracker = model if track_model is None else track_model
+    counters = {id(m.system.resolvent.counter): m.system.resolvent.counter
+                for m in (model, tracker)}.values()
+    lus = lambda: sum(c.snapshot()[0] for c in counters)
+    timings = {} if timings is None else timings
+    t0, lu0 = time.perf_counter(), lus()
+    tracked = track(tracker.system, tracker.basis, tracker.flight, "speed",
+                    scale * index_values, method=method)
+    t1, lu1 = time.perf_counter(), lus()
+    timings.update(track_s=t1 - t0, track_lu=lu1 - lu0)
     onsets = [c for c in tracked.crossings if c.kind == "onset"]
     if not onsets:
         return np.nan, np.nan, None, tracked
     crossing = onsets[0]
     mu0, p0, j, k = start_from_track(tracked, crossing)
     lam0 = tracked.eigenvalues[k, j] * model.system.ref_length / mu0
+    if track_model is not None:
+        b = model.basis
+        blocks = model.system.blocks(b.omega, b.phi, b.damping,
+                                     model.flight.with_parameter("speed", mu0))
+        start = solve_eigen(model.system, blocks, lam0, p0, method="lagged")
+        if start.success:
+            lam0, p0 = start.eigenvalue, start.eigenvector
     point = solve_flutter(model.residual("2"), model.flight, "speed", mu0, lam0, p0,
                           mode=crossing.mode - 1)
+    timings.update(hopf_s=time.perf_counter() - t1, hopf_lu=lus() - lu1)
     if not point.success:
         return np.nan, np.nan, point, tracked
     return point.value / scale, point.frequency / structural.omega_alpha, point, tracked
@@ -72,6 +105,15 @@ def main(argv=None):
     parser.add_argument("--level", default=None, help="grid level (default: the case's)")
     parser.add_argument("--machs", type=float, nargs="+", default=list(MACHS))
     parser.add_argument("--track-mach", type=float, default=0.85)
+    parser.add_argument("--track-method", default="series", choices=("series", "exact"),
+                        help="speed track before each Hopf solve: the modal series (exact "
+                             "residual at the ends and the crossing) or exact Newton (one "
+                             "LU per iterate)")
+    parser.add_argument("--track-level", default=None,
+                        help="grid level of the track (default: the analysis level); the "
+                             "Hopf solve on the analysis level starts from its onset")
+    parser.add_argument("--no-axis-check", action="store_true",
+                        help="skip the eigs check of the Hopf eigenvalue on the full matrix")
     parser.add_argument("--out", default=str(ROOT / "studies" / "out" / "isogai"))
     args = parser.parse_args(argv)
     out = Path(args.out)
@@ -89,28 +131,41 @@ def main(argv=None):
         row = {"mach": mach, "V_f": np.nan, "omega_ratio": np.nan, "V_f_strip_PG": np.nan,
                "omega_ratio_strip_PG": np.nan, "axis_re": np.nan, "axis_im": np.nan,
                "converged": False, "message": "", "n_fluid": 0, "wall_s": 0.0}
+        timings = {}
         try:
             model = build_model(at_mach)
         except ConvergenceError as exc:      # e.g. the steady state: record it, go on
             model, row["message"] = None, str(exc)
+        track_model = None
+        if model is not None and args.track_level and args.track_level != case.aero.level:
+            track_model = build_model(dataclasses.replace(at_mach, aero=dataclasses.replace(
+                at_mach.aero, level=args.track_level)))
+        timings["model_s"] = time.perf_counter() - t0   # steady Euler solve(s) + operators
         if model is not None:
-            vf, wf, point, tracked = flutter_at(model, index_values)
+            vf, wf, point, tracked = flutter_at(model, index_values, args.track_method,
+                                                timings, track_model)
             row.update(V_f=vf, omega_ratio=wf, converged=bool(point and point.success),
                        n_fluid=model.system.operators.n_fluid,
                        message="" if point is None else point.message)
             if point is None:
                 row["message"] = "no onset in the speed sweep"
-            if point is not None and point.success:
+            if point is not None and point.success and not args.no_axis_check:
+                t_axis = time.perf_counter()
                 row["axis_re"], row["axis_im"] = axis_check(model, point)
+                timings["axis_check_s"] = time.perf_counter() - t_axis
             if abs(mach - args.track_mach) < 1e-9:
                 for name, fig in (("damping_frequency", plotting.damping_frequency(tracked)),
                                   ("root_locus", plotting.root_locus(tracked))):
                     fig.savefig(out / f"isogai_track_M{mach:g}_{name}.png", dpi=120)
+        t_strip = time.perf_counter()
         strip_model = build_model(dataclasses.replace(
             strip_case, flight=dataclasses.replace(strip_case.flight, mach=mach)))
         row["V_f_strip_PG"], row["omega_ratio_strip_PG"], _, _ = flutter_at(strip_model,
                                                                             index_values)
+        timings["strip_s"] = time.perf_counter() - t_strip
         row["wall_s"] = time.perf_counter() - t0
+        row.update({key: timings.get(key, np.nan) for key in TIMING_KEYS})
+        row["load_average"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
         rows.append(row)
         # written after every point, so a long fine-grid run leaves its results behind
         _write(out, rows, case, time.perf_counter() - t_all)
@@ -153,12 +208,15 @@ def _write(out, rows, case, wall):
     plt.close(fig)
     lines = [f"# Isogai case A flutter boundary ({case.aero.airfoil}, grid {case.aero.level})",
              "", "| Mach | V_f (Euler) | omega_f/omega_alpha | V_f (strip + PG) | "
-             "|Re lam| full Jacobian | wall s | note |", "|---|---|---|---|---|---|---|"]
+             "|Re lam| full Jacobian | wall s | steady + operators s | track s (LU) | "
+             "Hopf s (LU) | load | note |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['mach']:.3f} | {format_number(r['V_f'], '.4f')} | "
                      f"{format_number(r['omega_ratio'], '.4f')} | "
                      f"{format_number(r['V_f_strip_PG'], '.4f')} | "
                      f"{format_number(r['axis_re'], '.1e')} | {r['wall_s']:.1f} | "
+                     f"{r['model_s']:.1f} | {r['track_s']:.1f} ({r['track_lu']}) | "
+                     f"{r['hopf_s']:.1f} ({r['hopf_lu']}) | {r['load_average']} | "
                      f"{'' if r['converged'] else r['message']} |")
     best = min(rows, key=lambda r: r["V_f"] if np.isfinite(r["V_f"]) else np.inf)
     lines += ["", f"Minimum of V_f (transonic dip): {format_number(best['V_f'], '.4f')} at "

@@ -62,6 +62,27 @@ def test_quick_benchmark_methods_agree(record):
     assert agree["exact_vs_chord"] <= 1e-8
     assert agree["hopf_vs_eigs_at_hopf"] <= 1e-8
     assert agree["hopf_speed_vs_secant"] <= 1e-8
+    assert size["eigen"]["lagged"]["rel_diff_vs_eigs"] <= 1e-8
+    assert size["eigen"]["lagged"]["lu"] == 1
+    two = size["eigen_2pct"]
+    for method in ("exact", "lagged"):
+        assert two[method]["success"] and two[method]["rel_diff_vs_eigs"] <= 1e-8
+    assert two["lagged"]["lu"] == 1 < two["exact"]["lu"]
+    # the V-g sweep + bisection baseline finds the Hopf speed to its bisection tolerance
+    vg = size["eigs_vg"]
+    assert vg["success"] and vg["sweep_points"] == 20 and vg["bisections"] > 0
+    assert size["hopf"]["rel_diff_speed_vs_vg"] <= 1e-8
+    # series tracks: checked points exact, series-only points within their looser target
+    for name, t in size["track"].items():
+        assert t["success"]
+        if name == "exact":
+            continue
+        assert t["rel_diff_vs_exact_checked"] <= 1e-8 and t["checked_residual_max"] <= 1e-10
+        assert t["onset_rel_diff_vs_exact"] <= 1e-8
+        bound = 1e-8 if t["series_tol"] is None else 1e-3 * t["series_tol"] ** 0.5
+        assert t["rel_diff_vs_exact_series_only"] <= max(bound, 1e-8)
+        assert t["lu"] < size["track"]["exact"]["lu"]
+    assert set(size["unit_costs"]) >= {"lu_s", "solve_N_s", "solve_T_s"}
     # the synthetic block perturbs the Goland flutter point but keeps it physical
     assert abs(size["flutter_shift_vs_strip_only"]) < 0.05
     assert size["problem"]["spectrum"]["re_max"] < 0

@@ -409,3 +409,100 @@ def test_series_hopf_falls_back_to_exact_newton(monkeypatch):
     named = solve_flutter(model.residual("2"), model.flight, "speed", mu0, lam0, p0,
                           method="series")
     assert not named.success and "forced failure" in named.message
+
+
+def test_left_series_equals_the_right_recursion_with_m_solves_a_term():
+    """G_k = (R0^T^k C^T Phi)^T R0 [B0 Phi, B1 Phi]: the same coefficients as the powers of
+    R0 on the 2m right-hand columns, for 2m + (K - 1) m solves instead of 2m K."""
+    model = build_model("cases/goland.yaml")
+    resolvent = model.system.resolvent
+    phi_if = np.asarray(model.system.transfer @ model.basis.phi)
+    m = phi_if.shape[1]
+    shift = -0.01 + 0.45j
+    before = resolvent.counter.snapshot()[1]
+    series = resolvent.projected_series(shift, phi_if, terms=6)
+    assert resolvent.counter.snapshot()[1] - before == 2 * m + 5 * m
+    ops = model.system.operators
+    X = resolvent.solver.solve(shift, np.hstack([ops.B0 @ phi_if, ops.B1 @ phi_if]))
+    left = np.asarray(ops.C.T @ phi_if)
+    for G in series.coefficients:
+        np.testing.assert_allclose(G, left.T @ X, rtol=1e-12, atol=1e-14 * np.abs(G).max())
+        X = resolvent.solver.solve(shift, X)
+
+
+def test_single_solve_residual_equals_the_schur_matrix_residual(goland):
+    model, _ = goland
+    b = model.basis
+    blocks = model.system.blocks(b.omega, b.phi, b.damping, model.flight)
+    lam = -0.02 + 0.4j
+    p = np.random.default_rng(3).standard_normal(2 * b.n_modes) + 0.5j
+    S = model.system.schur(lam, blocks)
+    np.testing.assert_allclose(model.system.eigen_residual(lam, blocks, p), S @ p - lam * p,
+                               rtol=1e-12, atol=1e-13 * np.linalg.norm(S @ p))
+    # without an LU at lam: FGMRES on the LU of a shift nearby
+    near = model.system.eigen_residual(lam, blocks, p, anchor=lam + 0.01)
+    np.testing.assert_allclose(near, S @ p - lam * p, rtol=1e-10,
+                               atol=1e-12 * np.linalg.norm(S @ p))
+
+
+def test_solve_near_checks_its_residual_and_factors_when_the_anchor_is_too_far(goland):
+    model, _ = goland
+    resolvent = model.system.resolvent
+    rhs = np.random.default_rng(5).standard_normal(model.system.operators.n_fluid)
+    sigma = -0.01 + 0.5j
+    exact = resolvent.solver.solve(sigma, rhs)
+    lu = resolvent.counter.snapshot()[0]
+    near = resolvent.solve_near(sigma + 1e-3j, rhs, sigma)
+    assert resolvent.counter.snapshot()[0] == lu        # no factorisation at sigma + 1e-3i
+    shifted = resolvent.solver.shifted(sigma + 1e-3j)
+    assert np.linalg.norm(shifted @ near - rhs) <= 1e-13 * np.linalg.norm(rhs)
+    assert np.linalg.norm(near - exact) > 1e-6 * np.linalg.norm(exact)   # a different shift
+    # one FGMRES iteration cannot reach 1e-13 (the strip lag block has two distinct
+    # eigenvalues, so two would): the solve is factored at its shift instead
+    far = resolvent.solve_near(sigma + 0.3, rhs, sigma, maxiter=1)
+    assert resolvent.counter.snapshot()[0] == lu + 1
+    np.testing.assert_allclose(far, resolvent.solver.solve(sigma + 0.3, rhs), rtol=1e-12)
+
+
+def test_lagged_newton_from_a_2_percent_guess_finds_the_full_matrix_eigenvalue(goland):
+    """One LU (at the guess) and exact residuals by FGMRES on it: the eigenvalue of the
+    assembled matrix to 1e-10, the Schur residual at it below the tolerance."""
+    model, _ = goland
+    b = model.basis
+    flight = model.flight.with_parameter("speed", 135.0)
+    blocks = model.system.blocks(b.omega, b.phi, b.damping, flight)
+    exact = solve_eigen(model.system, blocks, *initial_guess(blocks, 1), tol=1e-12)
+    full = np.linalg.eigvals(model.system.full_matrix(b.omega, b.phi, b.damping, flight))
+    reference = full[np.argmin(np.abs(full - exact.eigenvalue))]
+    guess = reference * (1 + 0.02 * np.exp(0.7j))
+    p0 = exact.eigenvector * (1 + 0.02 * np.random.default_rng(0).standard_normal(2 * b.n_modes))
+    system = CoupledSystem(model.system.operators, model.system.transfer)   # no cached LU
+    sol = solve_eigen(system, blocks, guess, p0, method="lagged", tol=1e-11)
+    assert sol.success and sol.factorizations == 1
+    assert abs(sol.eigenvalue - reference) <= 1e-10 * abs(reference)
+    S = system.schur(sol.eigenvalue, blocks)
+    p = sol.eigenvector
+    assert np.linalg.norm(S @ p - sol.eigenvalue * p) <= 1e-11
+
+
+def test_series_track_with_a_loose_series_is_exact_where_checked():
+    """series_tol 1e-6: the series-only points are approximate (to ~1e-6), the checked
+    points (ends, crossing bracket) and the crossing equal the exact track's."""
+    model = build_model("cases/goland.yaml")
+    values = model.case.flight.sweep.values()
+    runs = {}
+    for name, method, stol in (("exact", "exact", None), ("tight", "series", None),
+                               ("loose", "series", 1e-6)):
+        system = CoupledSystem(model.system.operators, model.system.transfer)
+        runs[name] = track(system, model.basis, model.flight, "speed", values, method=method,
+                           series_tol=stol)
+    exact, tight, loose = runs["exact"], runs["tight"], runs["loose"]
+    assert loose.success
+    checked = ~loose.series_only.any(axis=1)
+    assert checked.sum() == 4 and checked[0] and checked[-1]
+    err = np.abs(loose.eigenvalues - exact.eigenvalues) / np.abs(exact.eigenvalues)
+    assert np.all(err[checked] <= 1e-9) and np.all(loose.residuals[checked] <= 1e-10)
+    assert np.all(err[~checked] <= 1e-5) and err[~checked].max() > 1e-10   # truly looser
+    (a,), (c,) = exact.crossings, loose.crossings
+    assert c.value == pytest.approx(a.value, rel=1e-9)
+    assert loose.solves < tight.solves and loose.factorizations <= tight.factorizations
