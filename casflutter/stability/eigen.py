@@ -131,7 +131,7 @@ def _lagged(system, blocks, lam, p, state):
                                None, None)
         lam0 = state["anchor"][0]
         S_jac, dS = _modal_matrices(system, blocks, lam, series)
-        x0 = None
+        x0 = state.get("w")   # the previous iterate's solution: p and lam moved little
     else:
         if state.get("anchor") is None:
             # the projected block (2m + m solves) also caches X0 = R0 A_fs for the starts
@@ -144,10 +144,14 @@ def _lagged(system, blocks, lam, p, state):
         if lam == lam0:   # S0 is exact here
             return S0 @ p, S0, dS
         S_jac = S0 + (lam - lam0) * dS
-        # the anchor's solution block X0 = R0 A_fs gives the zeroth-order start R0 A_fs p
-        x0 = res.modal_solution(lam0, blocks.phi_if) @ p
+        # the previous iterate's solution, or the zeroth-order R0 A_fs p from the anchor's
+        # block X0 = R0 A_fs
+        x0 = state.get("w")
+        if x0 is None:
+            x0 = res.modal_solution(lam0, blocks.phi_if) @ p
     a_fs_p = ops.B0 @ (blocks.phi_if @ p[:m]) + ops.B1 @ (blocks.phi_if @ p[m:])
     w = res.solve_near(lam, a_fs_p, lam0, x0=x0)
+    state["w"] = w
     Sp = blocks.A_ss @ p
     Sp[m:] -= blocks.coupling @ (blocks.phi_if.T @ (ops.C @ w))
     return Sp, S_jac, dS
@@ -219,7 +223,7 @@ def solve_eigen(system, blocks, lam0: complex, p0, *, method: str = "exact", s=N
             break
         if method == "lagged" and norm > 0.5 * previous:
             # the chord stalls: re-anchor at this iterate (one LU), its exact Jacobian
-            state["anchor"], state["series"], state["near"] = None, None, None
+            state.update(anchor=None, series=None, near=None, w=None)
             Sp, S_jac, dS = step_matrices(system, blocks, lam, p, state)
         previous = norm
         J = np.zeros((n + 1, n + 1), complex)

@@ -245,15 +245,15 @@ def track(system, basis, flight, parameter: str, values, *, modes=None,
                 series = series_at[k][j]
                 anchor = (series.check_anchor(lam) if isinstance(series, ProjectedSeries)
                           else None)
-                r = float(np.linalg.norm(system.eigen_residual(lam, blocks, p, anchor=anchor)))
-                if r > tol:
-                    # the series solution starts a Newton solve on exact residuals,
-                    # anchored on the LU the check has just made
-                    sol = solve_eigen(system, blocks, lam, p, method="lagged", tol=tol,
-                                      maxiter=maxiter, series=series, anchor=anchor)
-                    counts["iterations"] += sol.iterations
-                    converged[k, j] = sol.success
-                    r = sol.residual_history[-1]
+                # the check is the first residual of a Newton solve on exact residuals (s
+                # keeps p's scale): converged at once, or refined from the series solution
+                sol = solve_eigen(system, blocks, lam, p, s=p / np.vdot(p, p),
+                                  method="lagged", tol=tol, maxiter=maxiter, series=series,
+                                  anchor=anchor)
+                counts["iterations"] += sol.iterations
+                converged[k, j] = sol.success
+                r = sol.residual_history[-1]
+                if sol.iterations:
                     eigenvalues[k, j] = sol.eigenvalue_physical
                     vectors[k][:, j] = sol.eigenvector
                 residuals[k, j] = r
