@@ -164,16 +164,26 @@ def track(system, basis, flight, parameter: str, values, *, modes=None,
             if max_step is not None and abs(step) > max_step:
                 step = np.copysign(max_step, step)
             v_try = v_prev + step
+            blocks = blocks_at(v_try)
+            # predicted in physical units (1/s), which move far less than the convective
+            # eigenvalues when the speed (hence L/U) changes; the eta' half of p scales
+            # with the convective eigenvalue
+            scale = blocks.time_scale / prev[0].time_scale
+            m = prev[0].eigenvector.size // 2
             if len(history) >= 2:
                 v_pp, pp = history[-2]
                 t = (v_try - v_prev) / (v_prev - v_pp)
-                guesses = [(a.eigenvalue + t * (a.eigenvalue - b.eigenvalue),
+                guesses = [((a.eigenvalue_physical + t * (a.eigenvalue_physical
+                                                          - b.eigenvalue_physical))
+                            * blocks.time_scale,
                             a.eigenvector + t * (a.eigenvector - b.eigenvector))
                            for a, b in zip(prev, pp)]
             else:
-                guesses = [(a.eigenvalue, a.eigenvector) for a in prev]
+                guesses = [(a.eigenvalue_physical * blocks.time_scale, a.eigenvector)
+                           for a in prev]
+            guesses = [(lam, np.concatenate([p[:m], scale * p[m:]])) for lam, p in guesses]
             # a new series is centred ahead, along the predicted motion of each eigenvalue
-            trial = solve_all(blocks_at(v_try), guesses, [a.eigenvector for a in prev],
+            trial = solve_all(blocks, guesses, [a.eigenvector for a in prev],
                               [a._series for a in prev],
                               [g[0] - a.eigenvalue for g, a in zip(guesses, prev)])
             why = _failure(trial, guesses, MAX_JUMP)
