@@ -7,7 +7,8 @@ computed beside it (the low-Mach bridge). Writes a table (markdown + CSV + JSON)
 boundary figure and the tracking figures at one Mach to ``studies/out/isogai/``.
 
     python studies/isogai_flutter_boundary.py [--level coarse] [--machs 0.6 0.7 ...]
-        [--track-method series|exact] [--track-level coarse] [--no-axis-check]
+        [--track-method series|exact] [--series-tol 1e-6] [--track-level coarse]
+        [--no-axis-check]
 
 Each row also records where its time went: the model (steady Euler solve and operators),
 the track and the Hopf solve (wall s and LU counts), the eigs axis check and the strip
@@ -46,7 +47,8 @@ TIMING_KEYS = ("model_s", "track_s", "track_lu", "hopf_s", "hopf_lu", "axis_chec
                "strip_s")
 
 
-def flutter_at(model, index_values, method="series", timings=None, track_model=None):
+def flutter_at(model, index_values, method="series", timings=None, track_model=None,
+               series_tol=None):
     """Track (``method``), then Hopf; returns (V_f, omega_f/omega_alpha, FlutterPoint,
     Track). ``timings`` (a dict) receives the wall time and LU count of both phases.
 
@@ -63,7 +65,7 @@ def flutter_at(model, index_values, method="series", timings=None, track_model=N
     timings = {} if timings is None else timings
     t0, lu0 = time.perf_counter(), lus()
     tracked = track(tracker.system, tracker.basis, tracker.flight, "speed",
-                    scale * index_values, method=method)
+                    scale * index_values, method=method, series_tol=series_tol)
     t1, lu1 = time.perf_counter(), lus()
     timings.update(track_s=t1 - t0, track_lu=lu1 - lu0)
     onsets = [c for c in tracked.crossings if c.kind == "onset"]
@@ -109,6 +111,9 @@ def main(argv=None):
                         help="speed track before each Hopf solve: the modal series (exact "
                              "residual at the ends and the crossing) or exact Newton (one "
                              "LU per iterate)")
+    parser.add_argument("--series-tol", type=float, default=None,
+                        help="series truncation target of a series track between its exact "
+                             "checkpoints (default: the tracking tolerance)")
     parser.add_argument("--track-level", default=None,
                         help="grid level of the track (default: the analysis level); the "
                              "Hopf solve on the analysis level starts from its onset")
@@ -143,7 +148,7 @@ def main(argv=None):
         timings["model_s"] = time.perf_counter() - t0   # steady Euler solve(s) + operators
         if model is not None:
             vf, wf, point, tracked = flutter_at(model, index_values, args.track_method,
-                                                timings, track_model)
+                                                timings, track_model, args.series_tol)
             row.update(V_f=vf, omega_ratio=wf, converged=bool(point and point.success),
                        n_fluid=model.system.operators.n_fluid,
                        message="" if point is None else point.message)
