@@ -90,14 +90,25 @@ def flutter_at(model, index_values, method="series", timings=None, track_model=N
 
 
 def axis_check(model, point):
-    """|Re| of the assembled Jacobian's eigenvalue nearest i kappa (sparse shift-invert)."""
+    """|Re| of the assembled Jacobian's eigenvalue nearest i kappa (sparse shift-invert).
+
+    The shifted matrix is factored by the project's default backend (PARDISO when
+    installed) and handed to ARPACK as OPinv: eigs' own SuperLU took ~10x longer on the
+    medium grid (docs/validation.md), and the check does not depend on who factors."""
+    import scipy.sparse as sp
     import scipy.sparse.linalg as spla
+
+    from casflutter.linalg import factorize
 
     flight = model.flight.with_parameter("speed", point.value)
     b, system = model.basis, model.system
-    full = system.full_sparse(system.blocks(b.omega, b.phi, b.damping, flight))
+    full = system.full_sparse(system.blocks(b.omega, b.phi, b.damping, flight)).astype(complex)
     kappa = point.frequency * system.ref_length / point.value
-    lam = spla.eigs(full.astype(complex), k=1, sigma=1j * kappa, return_eigenvectors=False)[0]
+    shifted = (full - 1j * kappa * sp.identity(full.shape[0], format="csc")).tocsc()
+    lu = factorize(shifted, "auto")
+    op = spla.LinearOperator(full.shape, matvec=lambda v: lu.solve(np.asarray(v, complex), "N"),
+                             dtype=complex)
+    lam = spla.eigs(full, k=1, sigma=1j * kappa, OPinv=op, return_eigenvectors=False)[0]
     return abs(lam.real), abs(lam.imag - kappa)
 
 
