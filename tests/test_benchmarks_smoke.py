@@ -79,8 +79,9 @@ def test_quick_benchmark_methods_agree(record):
             continue
         assert t["rel_diff_vs_exact_checked"] <= 1e-8 and t["checked_residual_max"] <= 1e-10
         assert t["onset_rel_diff_vs_exact"] <= 1e-8
-        bound = 1e-8 if t["series_tol"] is None else 1e-3 * t["series_tol"] ** 0.5
-        assert t["rel_diff_vs_exact_series_only"] <= max(bound, 1e-8)
+        # measured: eigenvalue error ~0.1 x the series' truncation target
+        bound = 1e-8 if t["series_tol"] is None else t["series_tol"]
+        assert t["rel_diff_vs_exact_series_only"] <= bound
         assert t["lu"] < size["track"]["exact"]["lu"]
     assert set(size["unit_costs"]) >= {"lu_s", "solve_N_s", "solve_T_s"}
     # the synthetic block perturbs the Goland flutter point but keeps it physical
