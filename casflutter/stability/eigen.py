@@ -1,6 +1,6 @@
 """Newton on the Schur residual E(p, lam) = S(lam) p - lam p, s^H p = 1 (docs/theory.md).
 
-Three methods, chosen by name:
+Methods, chosen by name:
 
 ``"exact"``   exact residual, exact Jacobian [[S - lam I, (S' - I) p], [s^H, 0]]
               (quadratic convergence; one LU per iterate lam);

@@ -1,6 +1,7 @@
 """Continuation of aeroelastic eigenvalues in a flight parameter.
 
-Each tracked structural mode's eigenpair is continued with a secant predictor and Newton
+Each tracked structural mode's eigenpair is continued with a secant predictor (on the physical
+eigenvalue, 1/s) and Newton
 (:func:`casflutter.stability.eigen.solve_eigen`), normalised on the previous eigenvector so
 the phase stays continuous. Identity is checked at every step by Hungarian assignment on a
 cost that combines the MAC of the eigenvectors with the distance to the predicted
