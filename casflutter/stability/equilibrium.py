@@ -616,8 +616,9 @@ def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, st
         if it >= maxiter:
             break
         previous = (mu, lam.real)
-        step = -lam.real / dg if np.isfinite(dg) else 0.01 * abs(mu) + 0.01
-        mu = mu + float(np.clip(step, -max_step, max_step))
+        # (not "step": that is the directional-difference size of the derivatives)
+        delta = -lam.real / dg if np.isfinite(dg) else 0.01 * abs(mu) + 0.01
+        mu = mu + float(np.clip(delta, -max_step, max_step))
         it += 1
     grad = None
     if ok and sensitivities:
