@@ -181,6 +181,25 @@ def test_route3_flutter_speed_first_order_against_exact(model):
     assert abs(f3.gradient[k] - fd) <= 1e-6 * abs(fd)
 
 
+def test_route3_flutter_secant_in_dynamic_pressure_equals_the_speed_newton(model):
+    """Any flight parameter other than the speed goes by the secant: at fixed density the
+    dynamic pressure is the speed's twin, so q_F = rho U_F^2 / 2 and dq_F/dtheta =
+    rho U_F dU_F/dtheta (the secant's last slope: first order)."""
+    flight = model.flight.with_parameter("speed", 560.0)
+    mean = ROUTES["3"].mean_state(model, flight, mode=0)
+    f3 = ROUTES["3"].flutter(mean)
+    q0 = 0.5 * flight.density * flight.speed**2
+    fq = ROUTES["3"].flutter(mean, parameter="dynamic_pressure", value=q0)
+    assert fq.success and fq.parameter == "dynamic_pressure", fq.message
+    rho = flight.density
+    assert fq.value == pytest.approx(0.5 * rho * f3.value**2, rel=1e-9)
+    k = model.structure.index("r2")
+    assert fq.gradient[k] == pytest.approx(rho * f3.value * f3.gradient[k], rel=1e-3)
+    assert "dynamic_pressure = " in fq.summary()
+    with pytest.raises(AttributeError, match="not the speed"):
+        fq.speed
+
+
 def test_route3_refuses_the_farfield_vortex():
     case = load_case(CASE)
     m = build_model(dataclasses.replace(case, aero=dataclasses.replace(
