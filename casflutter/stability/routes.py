@@ -183,12 +183,26 @@ class _Route3(Route):
 
     def mean_state(self, model, flight=None, *, theta=None, **kwargs) -> MeanState:
         """Mean solution about the static aeroelastic equilibrium at the mean theta (the
-        route-2 eigenproblem of the re-linearised model; ``mean.equilibrium`` holds it)."""
+        route-2 eigenproblem of the re-linearised model; ``mean.equilibrium`` holds it).
+
+        Without ``start`` it is continued from the same mode's eigen-solution about the
+        jig-shape flow, so that routes 1+2 and 1+2+3 follow the same eigenvalue even
+        where the equilibrium reorders the branches (from the in-vacuo guess, a twisted
+        static shape can lead the Newton to another branch than the jig-shape one).
+        """
         from casflutter.stability.equilibrium import equilibrium_model, solve_equilibrium
 
         self.check(model)
         flight = model.flight if flight is None else flight
         eq = solve_equilibrium(model, flight, theta, on_failure="raise")
+        if kwargs.get("start") is None:
+            th = model.structure.pack() if theta is None else np.asarray(theta, float)
+            basis = (model.basis if theta is None else
+                     ModeMap(model.structure, model.basis).numeric(th))
+            blocks = model.system.blocks(basis.omega, basis.phi, basis.damping, flight)
+            jig = solve_eigen(model.system, blocks, *initial_guess(blocks, kwargs.get(
+                "mode", 0)), method="exact", tol=kwargs.get("tol", 1e-12), on_failure="raise")
+            kwargs["start"] = (jig.eigenvalue, jig.eigenvector)
         mean = mean_state(equilibrium_model(model, eq), flight, theta=theta, **kwargs)
         mean.equilibrium = eq
         return mean

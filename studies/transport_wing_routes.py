@@ -1,0 +1,364 @@
+"""Transport wing on 3D Euler at M 0.85, alpha 1 deg: the three routes, route 3 included.
+
+Run ``python studies/transport_wing_routes.py [--level tiny|coarse] [--samples 250]
+[--out DIR]`` (cases/transport_wing.yaml: wing-box beam with fuel, systems and engine,
+SC(2)-0714 section, its weight at 1 g in the static equilibrium).
+
+1. Mean flutter onset by altitude (jig-shape flow, series track of the 7 modes, Hopf).
+2. Static aeroelastic equilibrium vs altitude (tip deflection, tip twist, lift), and the
+   flutter mode's damping about it: the exact eigenvalue about the equilibrium re-solved
+   at every altitude (symbols) and series tracks about an equilibrium refreshed every few
+   altitudes (lines that jump at each refresh), beside the jig-shape track; the route 1+2+3
+   flutter altitude (secant on the altitude, equilibrium re-solved at each step).
+3. At the evaluation altitude (2 % on the unstable side of the onset): the sensitivities
+   of the flutter-mode damping to rho, E, G by routes 1, 1+2, 1+2+3 (first order; route 3
+   through the equilibrium's implicit-function tangent).
+4. For E and for rho, one at a time: N-sample Monte Carlo per route on one shared seeded
+   design (routes 1 and 1+2 per sample on the interface basis; route 1+2+3 on a degree-3
+   polynomial chaos of the *exact* route -- equilibrium re-solved and re-linearised -- fitted
+   on 8 Sobol' points, its leave-one-out error reported); histograms and route
+   correlations.
+5. Mode variation (frequency, tip leading-edge bending, tip torsion) vs each parameter
+   over +-3 sigma, and the static shape (heave and twist along the span) at the
+   evaluation altitude.
+
+Writes JSON, a markdown summary and PNG figures to ``studies/out/transport_wing_<level>*``.
+The parts are checkpointed in the JSON: a re-run skips the parts already there.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")   # threaded BLAS: docs/architecture.md §7
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from casflutter.api import build_model, euler_wing, flutter_case, track_case  # noqa: E402
+from casflutter.case import load_case  # noqa: E402
+from casflutter.stability.equilibrium import equilibrium_model, solve_equilibrium  # noqa: E402
+from casflutter.stability.eigen import initial_guess, solve_eigen  # noqa: E402
+from casflutter.stability.routes import get_route  # noqa: E402
+from casflutter.stability.tracking import track  # noqa: E402
+from casflutter.structure.modes import mode_variation  # noqa: E402
+from casflutter.uq.adapt import uncertain_set  # noqa: E402
+from casflutter.uq.montecarlo import monte_carlo  # noqa: E402
+from casflutter.uq.parameters import UncertainSet  # noqa: E402
+from casflutter.uq.pce import PolynomialChaos, polynomial_chaos  # noqa: E402
+from casflutter.uq.perturbation import context, perturbation  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+LABEL = {"1": "route 1", "2": "route 1+2", "3": "route 1+2+3"}
+ROUTES = ("1", "2", "3")
+
+
+class Checkpoint:
+    """The study's JSON record, written after every part (a re-run skips finished parts)."""
+
+    def __init__(self, path: Path, header: dict):
+        self.path = path
+        self.data = json.loads(path.read_text()) if path.exists() else {}
+        if self.data.get("header") != header:
+            self.data = {"header": header}
+
+    def part(self, name, compute):
+        if name not in self.data:
+            t0 = time.perf_counter()
+            self.data[name] = compute()
+            self.data.setdefault("timing_s", {})[name] = time.perf_counter() - t0
+            self.path.write_text(json.dumps(self.data, indent=1, default=float))
+        return self.data[name]
+
+
+def single(uset: UncertainSet, name: str) -> UncertainSet:
+    return UncertainSet((uset[name],))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", default=str(ROOT / "cases" / "transport_wing.yaml"))
+    ap.add_argument("--level", default="tiny", choices=("tiny", "coarse", "medium"))
+    ap.add_argument("--samples", type=int, default=250)
+    ap.add_argument("--refresh", type=int, default=3,
+                    help="altitudes per equilibrium refresh of the series tracks")
+    ap.add_argument("--cells", type=int, nargs=5, default=None,
+                    metavar=("AROUND", "RADIAL", "WING", "CAP", "BEYOND"),
+                    help="a grid of these cell counts instead of --level (a quick check)")
+    ap.add_argument("--out", default=str(ROOT / "studies" / "out"))
+    args = ap.parse_args(argv)
+    if args.samples < 10:
+        ap.error("--samples: must be >= 10")
+    if args.refresh < 1:
+        ap.error("--refresh: must be >= 1")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    level = args.level if args.cells is None else tuple(args.cells)
+    tag = "transport_wing_" + (args.level if args.cells is None else
+                               "x".join(map(str, args.cells)))
+    base = load_case(args.case)
+    case = dataclasses.replace(base, aero=dataclasses.replace(base.aero, level=args.level))
+    ck = Checkpoint(out / f"{tag}.json", {"case": case.name, "level": list(np.atleast_1d(
+        level)), "samples": args.samples, "refresh": args.refresh})
+    model = build_model(case, aero=lambda s: euler_wing(case.aero, s, level=level))
+    uset = uncertain_set(case)
+    seed = case.analyses.uq.seed
+
+    # 1. mean onset on the jig-shape flow -------------------------------------------------
+    def onset_part():
+        tracked = track_case(model)
+        pts = [p for p in flutter_case(model, tracked, route="2", kinds=("onset",))
+               if p.success]
+        lam = np.asarray(tracked.eigenvalues)
+        record = {"track": {"altitude_km": np.asarray(tracked.values).tolist(),
+                            "modes": [int(m) for m in tracked.modes],
+                            "damping": lam.real.tolist(), "frequency": lam.imag.tolist(),
+                            "summary": tracked.summary()}}
+        if not pts:
+            return {**record, "mode": None}
+        p = max(pts, key=lambda q: q.value)
+        # the damping analyses 2 % beyond the onset on its unstable side, as the CLI's
+        sign = -1.0 if p.unstable_side == "below" else 1.0
+        return {**record, "mode": int(p.mode), "altitude_km": p.value,
+                "frequency": p.frequency, "speed": p.speed, "unstable": p.unstable_side,
+                "evaluate_km": p.value * (1.0 + 0.02 * sign)}
+
+    onset = ck.part("onset", onset_part)
+    if onset["mode"] is None:
+        text = (f"# Transport wing, 3D Euler ({tag})\n\nNo flutter onset in the sweep at "
+                f"Mach {model.flight.mach}: {onset['track']['summary']}\n")
+        (out / f"{tag}.md").write_text(text)
+        print(text)
+        return
+    mode = onset["mode"]
+    flight = model.flight.with_parameter("altitude", onset["evaluate_km"])
+    altitudes = np.asarray(case.flight.sweep.values(), float)
+    j0 = mode - 1
+
+    # 2. equilibrium vs altitude, route-3 damping, route-3 flutter altitude -------------------
+    def static_part():
+        rows, series, eq, start = [], [], None, None
+        for i, h in enumerate(altitudes):
+            fl = model.flight.with_parameter("altitude", float(h))
+            eq = solve_equilibrium(model, fl, start=eq)
+            eqm = equilibrium_model(model, eq)
+            blocks = eqm.system.blocks(model.basis.omega, model.basis.phi,
+                                       model.basis.damping, fl)
+            if start is None:
+                # the jig-shape mode at the first altitude, continued about the equilibrium
+                # (the in-vacuo guess may find another branch about a twisted shape)
+                jig_blocks = model.system.blocks(model.basis.omega, model.basis.phi,
+                                                 model.basis.damping, fl)
+                jig = solve_eigen(model.system, jig_blocks, *initial_guess(jig_blocks, j0),
+                                  method="exact", tol=1e-10)
+                start = (jig.eigenvalue, jig.eigenvector)
+            lam0, p0 = start
+            sol = solve_eigen(eqm.system, blocks, lam0, p0, method="exact", tol=1e-10)
+            if sol.success:
+                # the next altitude starts from this one (convective lam: rescale by U)
+                nxt = model.flight.with_parameter("altitude", float(altitudes[min(
+                    i + 1, altitudes.size - 1)]))
+                start = (sol.eigenvalue * fl.speed / nxt.speed, sol.eigenvector)
+            rows.append({"altitude_km": float(h), "converged": bool(eq.converged),
+                         "eigen_converged": bool(sol.success),
+                         "tip_deflection_m": eq.tip_deflection,
+                         "tip_twist_deg": float(np.degrees(eq.tip_twist)),
+                         "lift_N": eq.lift, "cl": eq.cl,
+                         "damping": float(sol.eigenvalue_physical.real),
+                         "frequency": float(sol.eigenvalue_physical.imag)})
+            if i % args.refresh == 0 and i + 1 < altitudes.size:
+                seg = altitudes[i:i + args.refresh + 1]
+                t = track(eqm.system, model.basis, fl, "altitude", seg, modes=[j0],
+                          method="series")
+                series.append({"altitude_km": seg.tolist(), "refreshed_at_km": float(h),
+                               "damping": np.asarray(t.eigenvalues)[:, 0].real.tolist()})
+        return {"rows": rows, "series": series}
+
+    static = ck.part("static", static_part)
+
+    def flutter3_part():
+        r3 = get_route("3", model)
+        mean = r3.mean_state(model, flight, mode=j0)
+        fp = r3.flutter(mean, parameter="altitude", value=onset["altitude_km"],
+                        sensitivities=True)
+        return {"altitude_km": fp.value, "success": fp.success, "message": fp.message,
+                "frequency": fp.frequency, "iterations": fp.iterations,
+                "sensitivities_km": {k: v[0] for k, v in fp.sensitivities.items()
+                                     if k in uset.names},
+                "tip_deflection_m": fp.equilibrium.tip_deflection,
+                "tip_twist_deg": float(np.degrees(fp.equilibrium.tip_twist))}
+
+    flutter3 = ck.part("flutter_route3", flutter3_part)
+
+    # 3. sensitivities of the damping per route --------------------------------------------
+    def sens_part():
+        res = {}
+        for r in ROUTES:
+            p = perturbation(model, uset, quantity="damping", route=r, flight=flight,
+                             mode=mode)
+            res[r] = {"value": p.value, "gradient": p.gradient.tolist(),
+                      "normalised": p.normalised.tolist(), "std": p.std}
+        return res
+
+    sens = ck.part("sensitivities", sens_part)
+
+    # 4. Monte Carlo per parameter and route -------------------------------------------------
+    def mc_part(name):
+        def compute():
+            us = single(uset, name)
+            res = {}
+            for r in ("1", "2"):
+                # route 1+2 on the interface basis: the mean's series, no LU per sample
+                mc = monte_carlo(model, us, args.samples, route=r, quantity="damping",
+                                 seed=seed, flight=flight, mode=mode,
+                                 resolvent="series" if r == "2" else None)
+                res[r] = {"values": mc.values.tolist(), "theta": mc.theta[:, 0].tolist(),
+                          "per_sample_s": mc.per_sample_s, "failed": mc.n_failed}
+            pce = polynomial_chaos(model, us, 3, route="3", quantity="damping", seed=seed,
+                                   flight=flight, mode=mode)
+            surrogate = PolynomialChaos(us.mean, us.std, 3)
+            surrogate.coefficients = np.asarray(pce.coefficients)
+            theta = np.asarray(res["1"]["theta"])[:, None]
+            res["3"] = {"values": np.asarray(surrogate(theta)).ravel().tolist(),
+                        "pce": pce.to_dict(), "per_sample_s": pce.elapsed_s / pce.n_train}
+            return res
+        return compute
+
+    mcs = {name: ck.part(f"montecarlo_{name}", mc_part(name)) for name in ("E", "rho")}
+
+    # 5. mode variation and static shape ------------------------------------------------------
+    variation = {}
+    lo, hi = uset.bounds(3.0)
+    for name in uset.names:
+        i = uset.index(name)
+        variation[name] = mode_variation(model.structural, name, np.linspace(lo[i], hi[i], 13))
+    eq_eval = solve_equilibrium(model, flight)
+    heave = np.array([d.kind == "heave" for d in model.aero.interface.dofs])
+    y = np.array([d.y for d in model.aero.interface.dofs])[heave]
+    shape = {"y_m": y.tolist(), "heave_m": eq_eval.x_if[heave].tolist(),
+             "twist_deg": np.degrees(eq_eval.x_if[~heave]).tolist()}
+    ck.data["static_shape"] = shape
+    ck.path.write_text(json.dumps(ck.data, indent=1, default=float))
+
+    # -- figures ---------------------------------------------------------------------------
+    import matplotlib.pyplot as plt
+
+    from casflutter import plotting
+
+    files = []
+
+    def save(fig, name):
+        files.append(out / f"{tag}_{name}.png")
+        fig.savefig(files[-1], dpi=120)
+        plt.close(fig)
+
+    tr = onset["track"]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharex=True)
+    for k, m in enumerate(tr["modes"]):
+        axes[0].plot(tr["altitude_km"], np.asarray(tr["damping"])[:, k], ".-",
+                     label=f"mode {m}")
+        axes[1].plot(tr["altitude_km"], np.asarray(tr["frequency"])[:, k] / (2 * np.pi), ".-")
+    axes[0].axhline(0.0, color="grey", lw=0.8)
+    axes[0].set(xlabel="altitude [km]", ylabel="Re lambda [1/s]")
+    axes[1].set(xlabel="altitude [km]", ylabel="frequency [Hz]")
+    axes[0].legend(fontsize=7)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, "track")
+    rows = static["rows"]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    h = [r["altitude_km"] for r in rows]
+    axes[0].plot(h, [r["tip_deflection_m"] for r in rows], "o-")
+    axes[0].set(xlabel="altitude [km]", ylabel="tip deflection [m]")
+    axes[1].plot(h, [r["tip_twist_deg"] for r in rows], "o-")
+    axes[1].set(xlabel="altitude [km]", ylabel="tip twist [deg]")
+    jig = np.asarray(tr["damping"])[:, tr["modes"].index(mode)]
+    axes[2].plot(tr["altitude_km"], jig, "k--", label="jig shape (routes 1, 1+2)")
+    for k, s in enumerate(static["series"]):
+        axes[2].plot(s["altitude_km"], s["damping"], "-", color="C0",
+                     label="series about a refreshed equilibrium" if k == 0 else None)
+    axes[2].plot(h, [r["damping"] for r in rows], "o", color="C1",
+                 label="exact about the equilibrium at each altitude")
+    axes[2].axhline(0.0, color="grey", lw=0.8)
+    axes[2].set(xlabel="altitude [km]", ylabel=f"Re lambda, mode {mode} [1/s]")
+    axes[2].legend(fontsize=7)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, "static")
+    for name, res in mcs.items():
+        save(plotting.histograms({LABEL[r]: np.asarray(res[r]["values"]) for r in ROUTES},
+                                 f"Re lambda [1/s] ({name} uncertain)"), f"hist_{name}")
+        save(plotting.route_correlation(np.asarray(res["1"]["values"]),
+                                        np.asarray(res["3"]["values"]), "Re lambda [1/s]"),
+             f"corr13_{name}")
+    for name, v in variation.items():
+        save(plotting.mode_variation(v), f"modes_{name}")
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
+    axes[0].plot(shape["y_m"], shape["heave_m"], "o-")
+    axes[0].set(xlabel="span y [m]", ylabel="heave at the elastic axis [m]")
+    axes[1].plot(shape["y_m"], shape["twist_deg"], "o-")
+    axes[1].set(xlabel="span y [m]", ylabel="streamwise twist [deg]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, "shape")
+
+    # -- summary ---------------------------------------------------------------------------
+    def corr(a, b):
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        ok = np.isfinite(a) & np.isfinite(b)
+        return float(np.corrcoef(a[ok], b[ok])[0, 1]) if ok.sum() > 2 else float("nan")
+
+    lines = [f"# Transport wing, 3D Euler ({args.level} grid, {model.aero.fv.n_cells} cells)",
+             "", f"M {model.flight.mach}, alpha {model.aero.alpha_deg} deg, load factor "
+             f"{case.flight.load_factor}. Uncertain: "
+             f"{', '.join(p.summary() for p in uset.parameters)}.", "",
+             "## Flutter onset", "",
+             f"- jig-shape flow (routes 1, 1+2): mode {mode} {onset['unstable']}, altitude "
+             f"{onset['altitude_km']:.4f} km, {onset['frequency'] / 2 / np.pi:.3f} Hz",
+             f"- static equilibrium re-solved (route 1+2+3): altitude "
+             f"{flutter3['altitude_km']:.4f} km ({flutter3['message']}, "
+             f"{flutter3['iterations']} secant steps); tip deflection "
+             f"{flutter3['tip_deflection_m']:.4f} m, tip twist "
+             f"{flutter3['tip_twist_deg']:+.4f} deg", "",
+             "## Static equilibrium vs altitude", "",
+             "| altitude [km] | tip deflection [m] | tip twist [deg] | lift [N] | Re lam |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {r['altitude_km']:.2f} | {r['tip_deflection_m']:.4f} | "
+              f"{r['tip_twist_deg']:+.4f} | {r['lift_N']:.4g} | {r['damping']:+.5f} |"
+              for r in rows]
+    lines += ["", f"## Sensitivities of Re lam (mode {mode}) at "
+              f"{onset['evaluate_km']:.3f} km (normalised theta/value d value/d theta)", "",
+              "| route | Re lam [1/s] | " + " | ".join(uset.names) + " | first-order std |",
+              "|---|---|" + "---|" * len(uset.names) + "---|"]
+    lines += [f"| {LABEL[r]} | {s['value']:+.5f} | "
+              + " | ".join(f"{v:+.4f}" for v in s["normalised"]) + f" | {s['std']:.4g} |"
+              for r, s in sens.items()]
+    lines += ["", f"## Monte Carlo ({args.samples} samples per route, one parameter at a "
+              "time)", "", "| parameter | route | mean | std | corr with route 1+2+3 |",
+              "|---|---|---|---|---|"]
+    for name, res in mcs.items():
+        for r in ROUTES:
+            v = np.asarray(res[r]["values"], float)
+            lines.append(f"| {name} | {LABEL[r]} | {np.nanmean(v):+.5f} | "
+                         f"{np.nanstd(v, ddof=1):.4g} | {corr(v, res['3']['values']):+.4f} |")
+        p = res["3"]["pce"]
+        lines.append(f"| {name} | (route 1+2+3 surrogate: {p['n_train']} exact evaluations, "
+                     f"leave-one-out RMS {p['loo_rms']:.2g}) | | | |")
+    lines += ["", "## Figures", ""] + [f"![{f.stem}]({f.name})" for f in files]
+    lines += ["", "Run time per part (s): " + ", ".join(
+        f"{k} {v:.0f}" for k, v in ck.data.get("timing_s", {}).items())]
+    (out / f"{tag}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
