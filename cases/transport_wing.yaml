@@ -18,6 +18,10 @@
 #   in the static aeroelastic equilibrium of route 1+2+3, so the material density moves
 #   the static shape too (as in 1 g flight; the wing root is clamped).
 # Grid: level tiny (5 120 cells) for a quick look and the tests.
+# Known limit: the box was tuned for flutter on the DLM, which has no section moment; under
+#   the SC(2)-0714's nose-down moment its 1 g shape twists the tip by about -8.5 deg at
+#   6 km (micro grid, docs/validation.md) -- beyond a small-rotation structure. A stiffer
+#   torsion box with the flutter retuned by another lever is the next step (issue 11).
 
 name: transport_wing
 description: "Representative 36 m transport wing, wing-box beam, 3D Euler at M 0.85, alpha 1 deg"
