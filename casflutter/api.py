@@ -243,6 +243,32 @@ def build_modes(case: Case, structural) -> ModalBasis:
 EULER3D_DIRECT_MAX = 60_000
 
 
+#: largest 3D Euler fluid operator (unknowns) whose Krylov resolvent is preconditioned by
+#: "lu1s" under ``aero.preconditioner: auto``; "ilu0" beyond. Measured on the coarse wing
+#: grid (204 800 unknowns, benchmarks/README.md, krylov_block.py): the single-precision
+#: first-order LU keeps FGMRES at 48-57 iterations per right-hand side against block
+#: ILU(0)'s 170-253 (44-52 against 60-79 on tiny: grid-independent), its block solves take
+#: 0.6-0.8x the ILU(0) time, and one factor (3.4 GB, 5 min) serves a whole Hopf solve, whose
+#: shifts stay within ``reuse``; the peak is 8.9 GB against 5.6 GB. The factor grows like
+#: n^(4/3), so beyond this size the peak would pass ~11 GB of a shared 24 GB machine
+EULER3D_LU1_MAX = 250_000
+
+
+def resolvent_preconditioner(choice: str, n_fluid: int) -> str:
+    """The preconditioner of a 3D Euler Krylov resolvent: ``choice`` unless "auto".
+
+    "auto" is "lu1s" (PARDISO's single-precision LU of the shifted first-order operator, one
+    per shift region of radius ``reuse``) up to :data:`EULER3D_LU1_MAX` unknowns when
+    PARDISO is installed, and "ilu0" (block ILU(0) of the exact shifted operator) otherwise:
+    SuperLU has no single precision and is 2-33x slower to factor.
+    """
+    from casflutter.linalg import has_pardiso
+
+    if choice != "auto":
+        return choice
+    return "lu1s" if n_fluid <= EULER3D_LU1_MAX and has_pardiso() else "ilu0"
+
+
 #: platforms with MKL wheels, where ``pip install "casflutter[fast]"`` gives PARDISO (the
 #: markers of the ``fast``/``test`` extras in pyproject.toml)
 MKL_PLATFORMS = (("linux", "x86_64"), ("win32", "AMD64"))
@@ -290,11 +316,17 @@ def build_model(case: Case | str) -> Model:
     # the Krylov backend carries over to the resolvent solves; every other Euler backend
     # name only concerns the steady solve (the resolvent keeps "auto": dense when small)
     backend = "krylov" if getattr(case.aero, "backend", "auto") == "krylov" else "auto"
-    if case.aero.model == "euler3d" and backend == "auto" and operators.n_fluid > EULER3D_DIRECT_MAX:
-        # a complex LU of the 3D operator takes ~1 GB at 26k unknowns (tiny) and grows as
-        # n^(4/3): beyond this size the resolvent solves are FGMRES with block ILU(0)
-        backend = "krylov"
-    system = CoupledSystem(operators, structural.transfer(operators.interface), backend=backend)
+    krylov = None
+    if case.aero.model == "euler3d":
+        if backend == "auto" and operators.n_fluid > EULER3D_DIRECT_MAX:
+            # a complex LU of the 3D operator takes ~1 GB at 26k unknowns (tiny) and grows
+            # as n^(4/3): beyond this size the resolvent solves are FGMRES
+            backend = "krylov"
+        if backend == "krylov":
+            krylov = {"precond": resolvent_preconditioner(case.aero.preconditioner,
+                                                          operators.n_fluid)}
+    system = CoupledSystem(operators, structural.transfer(operators.interface), backend=backend,
+                           krylov=krylov)
     return Model(case=case, structural=structural, basis=basis, aero=aero, system=system,
                  flight=flight, steady=steady)
 

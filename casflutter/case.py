@@ -1408,8 +1408,11 @@ AERO_MODELS = ("strip", "euler", "euler3d", "dlm")
 
 #: linear-solver backends of the Euler model (casflutter.aero.euler._backends.SparseLU;
 #: "pardiso" falls back to SuperLU where pypardiso is not installed; "krylov" is FGMRES on the
-#: exact operators preconditioned by the LU of the first-order ones, casflutter.krylov)
+#: exact operators, casflutter.krylov: in 2D preconditioned by the LU of the first-order
+#: ones, in 3D as ``aero.preconditioner`` says)
 EULER_BACKENDS = ("auto", "pardiso", "superlu", "krylov")
+#: preconditioners of the 3D Euler Krylov resolvent (casflutter.krylov; "auto": api)
+EULER3D_PRECONDITIONERS = ("auto", "lu1", "lu1s", "ilu0")
 #: aerofoils with tabulated ordinates (casflutter.aero.euler.grid)
 TABULATED_AIRFOILS = ("naca64a010", "naca65a004")
 AIRFOIL_NAMES = "naca00tt (tt = 1..40), naca64a010, naca65a004, parabolicT (T = 0.1..40)"
@@ -1552,6 +1555,14 @@ class Euler3DSpec(_Spec):
                                 "stability resolvent by sparse LU per shift up to 60k "
                                 "unknowns (tiny grid), FGMRES beyond; krylov: both by "
                                 "FGMRES; pardiso/superlu: both direct")
+    preconditioner: str = declare("choice", default="auto",
+                                  choices=EULER3D_PRECONDITIONERS,
+                                  desc="preconditioner of the FGMRES resolvent solves "
+                                       "(backend krylov, or auto beyond 60k unknowns): lu1 / "
+                                       "lu1s = LU of the shifted first-order operator in "
+                                       "double / single precision (PARDISO), ilu0 = block "
+                                       "ILU(0) of the shifted exact one; auto: lu1s up to "
+                                       "250k unknowns (coarse) with PARDISO, else ilu0")
     cache_dir: Path | None = declare("path", default=None,
                                      desc="cache folder (relative to the case file)")
     symmetry: str = declare("choice", default="symmetric",

@@ -8,7 +8,12 @@ operator, and the preconditioner is built from something that does fit:
 ``"lu1"``
     LU (PARDISO, else SuperLU) of an approximate operator shifted by the same sigma; for the
     Euler model the first-order Jacobian (5-point stencil in 2D, 7-point in 3D, against 13
-    / 25 blocks for the second-order one). Measured the fastest (benchmarks/krylov.py).
+    / 25 blocks for the second-order one). Measured the fastest in 2D (benchmarks/krylov.py).
+``"lu1s"``
+    ``"lu1"`` factored in single precision by PARDISO: half the memory, the same FGMRES
+    iterations (the preconditioner only steers the Krylov space; the residual checked is
+    the double-precision one of the exact operator). The 3D choice (benchmarks/README.md,
+    krylov_block.py).
 ``"ilu0"``
     ILU(0) on the sparsity pattern of the operator itself. The Euler operators are stored
     with dense 4x4 (2D) / 5x5 (3D) cell blocks, so ILU(0) on that pattern keeps all fill
@@ -33,7 +38,7 @@ import scipy.sparse.linalg as spla
 from casflutter.errors import ConvergenceError
 
 __all__ = ["KrylovCounter", "KrylovSolver", "PRECONDITIONERS", "build_preconditioner",
-           "fgmres", "fgmres_block", "ILU0", "FirstOrderLU", "SpILU"]
+           "fgmres", "fgmres_block", "ILU0", "FirstOrderLU", "FirstOrderLUSingle", "SpILU"]
 
 #: relative residual of every Krylov solve. Measured on the Isogai tiny case
 #: (benchmarks/krylov.py, rtol_sweep): the Schur eigenvalue differs from the direct one by
@@ -62,16 +67,20 @@ class KrylovCounter:
 
 
 class FirstOrderLU:
-    """Direct LU of an approximate operator (the first-order Jacobian, shifted)."""
+    """Direct LU of an approximate operator (the first-order Jacobian, shifted).
+
+    ``single``: factored in single precision by PARDISO (SuperLU has none: double there),
+    half the memory of the double factor; answers returned in double.
+    """
 
     name = "lu1"
 
-    def __init__(self, matrix):
+    def __init__(self, matrix, single: bool = False):
         from casflutter.linalg import _Pardiso, _SuperLU, has_pardiso
 
-        self.nnz_factor = None
         if has_pardiso():
-            self._f = _Pardiso(matrix)
+            self._f = _Pardiso(matrix, single=single)
+            self.nnz_factor = self._f.nnz_factor
         else:
             self._f = _SuperLU(matrix)
             self.nnz_factor = int(self._f._lu.L.nnz + self._f._lu.U.nnz)
@@ -200,6 +209,15 @@ def _ilu_kernels():
     return _ILU_KERNELS
 
 
+class FirstOrderLUSingle(FirstOrderLU):
+    """:class:`FirstOrderLU` in single precision ("lu1s")."""
+
+    name = "lu1s"
+
+    def __init__(self, matrix):
+        super().__init__(matrix, single=True)
+
+
 class ILU0:
     """ILU(0) on the operator's own pattern (block ILU(0) for dense cell blocks), numba."""
 
@@ -259,7 +277,8 @@ class SpILU:
         return self._ilu.solve(v, trans=trans)
 
 
-PRECONDITIONERS = {"lu1": FirstOrderLU, "ilu0": ILU0, "spilu": SpILU}
+PRECONDITIONERS = {"lu1": FirstOrderLU, "lu1s": FirstOrderLUSingle, "ilu0": ILU0,
+                   "spilu": SpILU}
 
 
 def build_preconditioner(kind: str, matrix):

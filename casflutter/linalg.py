@@ -28,7 +28,7 @@ from casflutter.errors import ConvergenceError
 from casflutter.krylov import KrylovCounter
 
 __all__ = ["ShiftedSolver", "SolveCounter", "BACKENDS", "available_backends", "factorize",
-           "has_pardiso", "limit_blas_threads"]
+           "has_pardiso", "limit_blas_threads", "pardiso_analysis"]
 
 _SET_THREADS = ("openblas_set_num_threads", "scipy_openblas_set_num_threads64_",
                 "scipy_openblas_set_num_threads", "openblas_set_num_threads64_",
@@ -120,6 +120,17 @@ def _mkl_pardiso():
         return _MKL["fn"]
 
 
+def pardiso_analysis(matrix, *, single: bool = False) -> dict:
+    """PARDISO's ordering and symbolic factorisation of ``matrix`` (real or complex) without
+    the numerical one: ``nnz_factor`` (L + U), ``factor_gb`` (their values),
+    ``memory_gb`` (PARDISO's report for factoring and solving) and ``gflop`` (the
+    factorisation's floating-point operations, 1e9; real ones: a complex operation counts
+    once), so a factor can be sized before it is built. Needs pypardiso."""
+    p = _Pardiso(matrix, analyse_only=True, single=single)
+    return {"nnz_factor": p.nnz_factor, "factor_gb": p.nbytes / 1e9,
+            "memory_gb": p.memory_bytes / 1e9, "gflop": p.gflop}
+
+
 def has_pardiso() -> bool:
     """True when MKL PARDISO can be called here (``pip install casflutter[fast]``)."""
     return _mkl_pardiso() is not None
@@ -142,13 +153,18 @@ class _Pardiso:
     _IPARM = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 18: -1}   # 18: report the factor's nnz
     _TRANS = {"N": 0, "H": 1, "T": 2}    # iparm(12)
 
-    def __init__(self, matrix):
+    def __init__(self, matrix, *, analyse_only: bool = False, single: bool = False):
         self._fn = _mkl_pardiso()
         if self._fn is None:
             raise ImportError("the pardiso backend needs pypardiso (pip install casflutter[fast])")
         a = sp.csr_matrix(matrix)
         self.complex = np.iscomplexobj(a.data)
-        a = a.astype(complex if self.complex else float)
+        #: single precision (iparm(28) = 1): half the factor's memory, for preconditioners
+        self.single = bool(single)
+        if self.single:
+            a = a.astype(np.complex64 if self.complex else np.float32)
+        else:
+            a = a.astype(complex if self.complex else float)
         a.sum_duplicates()
         a.sort_indices()
         self._data = np.ascontiguousarray(a.data)
@@ -160,14 +176,29 @@ class _Pardiso:
         self._iparm = np.zeros(64, dtype=np.int32)
         for k, v in self._IPARM.items():
             self._iparm[k - 1] = v
+        if analyse_only:
+            self._iparm[18] = -1           # iparm(19) < 0: report the factorisation's Mflop
+        if self.single:
+            self._iparm[27] = 1
         self._alive = True     # from here on __del__ releases MKL's memory, even on failure
-        self._call(12, np.zeros((self._n, 1), dtype=self._data.dtype))
+        # analyse_only: phase 11 (ordering and symbolic factorisation), which already reports
+        # the factor's size and memory, so a factor too big to hold can be refused unbuilt
+        self._call(11 if analyse_only else 12, np.zeros((self._n, 1), dtype=self._data.dtype))
         self.perturbed_pivots = int(self._iparm[13])
+        #: nonzeros of L + U (iparm(18), a 32-bit field read as unsigned: valid below 2^32)
+        self.nnz_factor = int(np.uint32(self._iparm[17]))
         #: bytes held by the factor (its nonzeros; MKL's integer work arrays not counted)
-        self.nbytes = int(max(self._iparm[17], 0)) * self._data.itemsize
+        self.nbytes = self.nnz_factor * self._data.itemsize
+        #: PARDISO's own report of the memory of the factorisation and solves, bytes
+        #: (iparm(16) + iparm(17), KB)
+        self.memory_bytes = 1024 * (int(self._iparm[15]) + int(self._iparm[16]))
+        if analyse_only:
+            self.gflop = int(np.uint32(self._iparm[18])) / 1e3
+            return
         # refinement only when pivots were perturbed: otherwise the backward error is 1e-18
         # already and two refinement steps triple the solve time (medium Euler operator)
-        self._iparm[7] = 2 if self.perturbed_pivots else 0
+        # (none in single precision: a preconditioner, its accuracy is not the point)
+        self._iparm[7] = 2 if self.perturbed_pivots and not self.single else 0
 
     def _call(self, phase, b):
         x = np.zeros_like(b)
@@ -193,7 +224,10 @@ class _Pardiso:
             return self.solve(rhs.real, trans) + 1j * self.solve(rhs.imag, trans)
         b = np.asfortranarray(rhs, dtype=self._data.dtype)
         self._iparm[11] = self._TRANS[trans]
-        return np.ascontiguousarray(self._call(33, b))
+        x = self._call(33, b)
+        if self.single:         # answers in double, like every other backend
+            x = x.astype(complex if self.complex else float)
+        return np.ascontiguousarray(x)
 
     def __del__(self):
         if getattr(self, "_alive", False):
@@ -336,10 +370,12 @@ class ShiftedSolver:
         Backward-error bound every solve is checked against.
     preconditioner : sparse (n, n), optional
         ``"krylov"`` backend only: an approximation of A (the first-order Euler Jacobian)
-        whose shifted LU preconditions FGMRES on the exact ``A - sigma V``. Without it the
-        preconditioner is ILU(0) of the exact shifted operator.
+        whose shifted LU preconditions FGMRES on the exact ``A - sigma V`` (``precond``
+        "lu1", the default when it is given). Without it, or with ``precond`` "ilu0" /
+        "spilu", the preconditioner is built from the exact shifted operator.
     krylov : dict, optional
-        ``"krylov"`` options: ``precond`` ("lu1", "ilu0", "spilu"), ``rtol`` (relative
+        ``"krylov"`` options: ``precond`` ("lu1", "lu1s": lu1 in single precision, "ilu0",
+        "spilu"), ``rtol`` (relative
         residual, default :data:`casflutter.krylov.DEFAULT_RTOL`), ``restart``, ``maxiter``,
         ``reuse`` (a preconditioner built at sigma_p serves every sigma with
         ``|sigma - sigma_p| <= reuse``; default 0.1: the FGMRES iteration count with the lu1
@@ -373,6 +409,10 @@ class ShiftedSolver:
             raise ValueError(f"unknown krylov option(s) {sorted(unknown)}")
         opts.setdefault("precond", "lu1" if self.preconditioner is not None else "ilu0")
         opts.setdefault("reuse", 0.1)
+        if opts["precond"] in ("lu1", "lu1s") and self.preconditioner is None:
+            # the LU of the exact shifted operator would be the direct solve itself
+            raise ValueError(f'krylov precond "{opts["precond"]}" needs the approximate '
+                             'operator (preconditioner=)')
         self.krylov = opts
         if self.preconditioner is not None:
             self.preconditioner = sp.csc_matrix(self.preconditioner)
@@ -387,7 +427,10 @@ class ShiftedSolver:
             if abs(near - sigma) <= self.krylov["reuse"]:
                 self._pcache.move_to_end(near)
                 return self._pcache[near]
-        base = self.matrix if self.preconditioner is None else self.preconditioner
+        # lu1/lu1s factor the approximate operator (a complete LU of the exact one would be
+        # the direct solve); ilu0 and spilu are incomplete factorisations of the exact one
+        base = (self.preconditioner if self.krylov["precond"] in ("lu1", "lu1s")
+                else self.matrix)
         sigma = complex(sigma)
         approx = ((base - sigma.real * self.mass) if sigma.imag == 0.0
                   else (base.astype(complex) - sigma * self.mass)).tocsc()

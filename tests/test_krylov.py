@@ -197,3 +197,22 @@ def test_block_fgmres_takes_each_column_its_own_iterations(euler_ops):
     assert its[0] != its[1]
     # the zero column never enters the block; the first to converge leaves it
     assert max(calls) == 2 and min(calls) == 1
+
+
+@pytest.mark.skipif(not HAS_NUMBA, reason="numba not installed")
+def test_ilu0_is_built_from_the_exact_operator_even_with_an_approximation(euler_ops):
+    """precond "ilu0" with A1 given: the ILU(0) of A - sigma I, not of A1 - sigma I (the
+    approximation is lu1's only), so the counts equal those without A1."""
+    _, _, A, A1 = euler_ops
+    b = np.random.default_rng(5).standard_normal((A.shape[0], 2))
+    with_a1 = ShiftedSolver(A, backend="krylov", preconditioner=A1, krylov={"precond": "ilu0"})
+    without = ShiftedSolver(A, backend="krylov")
+    x1, x2 = with_a1.solve(0.3j, b), without.solve(0.3j, b)
+    assert with_a1.counter.iterations == without.counter.iterations
+    assert np.array_equal(x1, x2)
+
+
+def test_lu1_needs_the_approximate_operator(euler_ops):
+    _, _, A, _ = euler_ops
+    with pytest.raises(ValueError, match="lu1.*approximate operator"):
+        ShiftedSolver(A, backend="krylov", krylov={"precond": "lu1"})

@@ -132,13 +132,16 @@ class Resolvent:
 
     operators: object
     backend: str = "auto"
+    #: "krylov" backend options (:class:`casflutter.linalg.ShiftedSolver`); None: defaults
+    krylov: dict | None = None
     solver: ShiftedSolver = field(init=False)
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
         ops = self.operators
         approx = getattr(ops, "A_ff_approx", None) if self.backend == "krylov" else None
-        self.solver = ShiftedSolver(ops.A_ff, backend=self.backend, preconditioner=approx)
+        self.solver = ShiftedSolver(ops.A_ff, backend=self.backend, preconditioner=approx,
+                                    krylov=self.krylov if self.backend == "krylov" else None)
         self._rhs = sp.hstack([ops.B0, ops.B1]).toarray()
         self._C = sp.csr_matrix(ops.C)
 

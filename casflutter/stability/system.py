@@ -60,6 +60,9 @@ class CoupledSystem:
     operators: object
     transfer: sp.spmatrix
     backend: str = "auto"
+    #: options of the "krylov" backend (:class:`casflutter.linalg.ShiftedSolver`), e.g.
+    #: ``{"precond": "ilu0"}``; None: its defaults
+    krylov: dict | None = None
     _resolvent: Resolvent | None = field(default=None, repr=False)
 
     def __post_init__(self):
@@ -71,7 +74,8 @@ class CoupledSystem:
     @property
     def resolvent(self) -> Resolvent:
         if self._resolvent is None:
-            self._resolvent = Resolvent(self.operators, backend=self.backend)
+            self._resolvent = Resolvent(self.operators, backend=self.backend,
+                                        krylov=self.krylov)
         return self._resolvent
 
     @property

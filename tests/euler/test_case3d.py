@@ -31,6 +31,8 @@ def _bad_section(data, tmp):
      ["aero.section_file", "no such file"]),
     (lambda d, t: d["aero"].update(section="naca2412"), ["aero.section"]),
     (lambda d, t: d["aero"].update(level="huge"), ["aero.level", "tiny, coarse, medium"]),
+    (lambda d, t: d["aero"].update(preconditioner="amg"),
+     ["aero.preconditioner", "auto, lu1, lu1s, ilu0"]),
 ])
 def test_bad_3d_input_is_one_line(tmp_path, capsys, edit, texts):
     rc = main(["check", str(_case(tmp_path, edit))])

@@ -229,9 +229,10 @@ class EulerWing:
         Xq = self.motion.directions(q0)
         Sq = np.diag(self._sq)
         w0 = np.asarray(steady.w0, dtype=float).reshape(self.fv.n_cells, self.fv.nv)
-        # no first-order approximation: in 3D its LU is the expensive part, and without one
-        # the Krylov resolvent preconditions by ILU(0) of the exact shifted operator
+        # the first-order A_ff too (one more Jacobian, no factorisation): the Krylov
+        # resolvent's "lu1" preconditioner; a direct resolvent leaves it unused
         A, A1, B0, B1 = fluid_operators(self.fv, w0, mach, self.alpha_deg, X, Xq, Sq,
+                                        approx=True,
                                         antisymmetric=self.symmetry == "antisymmetric")
         C, DX, DXd = self.fv.generalised_force_derivatives(w0, mach, self.alpha_deg, X,
                                                            self._phi_faces, Xq, Xq)
