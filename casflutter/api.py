@@ -249,8 +249,9 @@ EULER3D_DIRECT_MAX = 60_000
 #: first-order LU keeps FGMRES at 48-57 iterations per right-hand side against block
 #: ILU(0)'s 170-253 (44-52 against 60-79 on tiny: grid-independent), its block solves take
 #: 0.6-0.8x the ILU(0) time, and one factor (3.4 GB, 5 min) serves a whole Hopf solve, whose
-#: shifts stay within ``reuse``; the peak is 8.9 GB against 5.6 GB. The factor grows like
-#: n^(4/3), so beyond this size the peak would pass ~11 GB of a shared 24 GB machine
+#: shifts stay within ``reuse``: the M 0.5 coarse Hopf point took 12 min against 28 min
+#: (benchmarks/euler3d_hopf.py); the peak is 8.9 GB against 5.6-5.9 GB. The factor grows
+#: like n^(4/3), so beyond this size the peak would pass ~11 GB of a shared 24 GB machine
 EULER3D_LU1_MAX = 250_000
 
 
