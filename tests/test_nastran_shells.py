@@ -39,7 +39,10 @@ def _frequencies(structure, k=10, *, dense=False):
     if dense:
         w = sla.eigh(K.toarray(), M.toarray(), eigvals_only=True, subset_by_index=[0, k - 1])
     else:
+        # a fixed start vector: ARPACK's own random start depends on its earlier calls in
+        # the process, and the 1e-10 comparisons below failed in one test order
         w = np.sort(spla.eigsh(K.tocsc(), k, M.tocsc(), sigma=-1.0, which="LM",
+                               v0=np.ones(K.shape[0]), tol=1e-14,
                                return_eigenvectors=False))
     return np.sqrt(np.abs(w)) / (2 * np.pi)
 

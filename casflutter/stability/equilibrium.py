@@ -127,10 +127,11 @@ class _Solve:
     and pivot threshold measured on Euler Jacobians -- or, for a 3D operator too large to
     factor, FGMRES preconditioned as the resolvent is), with its residual check."""
 
-    def __init__(self, operators, backend: str):
+    def __init__(self, operators, backend: str, krylov: dict | None = None):
         approx = getattr(operators, "A_ff_approx", None) if backend == "krylov" else None
         self._solver = ShiftedSolver(sp.csc_matrix(operators.A_ff), backend=backend,
-                                     preconditioner=approx)
+                                     preconditioner=approx,
+                                     krylov=krylov if backend == "krylov" else None)
 
     def solve(self, rhs):
         return self._solver.solve(0.0, rhs)
@@ -170,10 +171,11 @@ def _weight(model, structure, theta, n_theta):
 class _Newton:
     """Newton iterations on (w, u) at one c = q L^2, backtracking on |(r, s)| scaled."""
 
-    def __init__(self, aero, mach, K, T, r_ref, s_ref, rtol, maxiter, backend, weight):
+    def __init__(self, aero, mach, K, T, r_ref, s_ref, rtol, maxiter, backend, weight,
+                 krylov=None):
         self.aero, self.mach, self.K, self.T, self.weight = aero, mach, K, T, weight
         self.r_ref, self.s_ref, self.rtol, self.maxiter = r_ref, s_ref, rtol, maxiter
-        self.backend = backend
+        self.backend, self.krylov = backend, krylov
 
     def residuals(self, w, u, c):
         with np.errstate(all="ignore"):
@@ -189,7 +191,7 @@ class _Newton:
         it, message, ok = 0, "maximum number of Newton steps reached", False
         while True:
             ops = aero.operators(aero.state_at(self.mach, w, T @ u))
-            lu = _Solve(ops, self.backend)
+            lu = _Solve(ops, self.backend, self.krylov)
             if rn <= self.rtol and sn <= self.rtol:
                 ok, message = True, "converged"
                 break
@@ -266,7 +268,8 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
     # equilibrium at a fraction of q is the start of the next), halving the q step on
     # each failure
     nt = _Newton(aero, mach, K, T, r_ref, s_ref, rtol, maxiter,
-                 getattr(model.system, "backend", "auto"), weight)
+                 getattr(model.system, "backend", "auto"), weight,
+                 getattr(model.system, "krylov", None))
     q_done, state = (0.0 if start is None else None), (w, u)
     targets = [q]
     fluid_hist, struct_hist, it, n_solves = [], [], 0, 0
@@ -356,7 +359,8 @@ class EquilibriumModel:
 def equilibrium_model(model, equilibrium: StaticEquilibrium) -> EquilibriumModel:
     """The model re-linearised about ``equilibrium`` (same structure, transfer, backend)."""
     system = CoupledSystem(equilibrium.operators, model.system.transfer,
-                           backend=model.system.backend)
+                           backend=model.system.backend,
+                           krylov=getattr(model.system, "krylov", None))
     return EquilibriumModel(base=model, equilibrium=equilibrium, system=system)
 
 
@@ -375,7 +379,8 @@ def route3_eigen(mean, theta=None, *, tol: float = 1e-12, maxiter: int = 30,
                                      message=f"static equilibrium: {eq.message}",
                                      residual_history=(np.inf,))
         return handle_failure(failed, on_failure)
-    system = CoupledSystem(eq.operators, eqm.system.transfer, backend=eqm.system.backend)
+    system = CoupledSystem(eq.operators, eqm.system.transfer, backend=eqm.system.backend,
+                           krylov=eqm.system.krylov)
     basis = mean.mode_map.numeric(theta)
     blocks = system.blocks(basis.omega, basis.phi, mean.basis.damping, mean.flight)
     return solve_eigen(system, blocks, sol.eigenvalue, sol.eigenvector, s=sol.eigenvector,
@@ -402,7 +407,7 @@ def _schur_along(system, basis, flight, aero, eq, lam, dw, du, step):
     for sgn in (1.0, -1.0):
         ops = aero.operators(aero.state_at(eq.mach, eq.steady.w0 + sgn * eps * dw,
                                            eq.x_if + sgn * eps * dx))
-        sys_ = CoupledSystem(ops, T, backend=system.backend)
+        sys_ = CoupledSystem(ops, T, backend=system.backend, krylov=system.krylov)
         b = sys_.blocks(basis.omega, basis.phi, basis.damping, flight)
         Ss.append(sys_.schur(lam, b))
     return (Ss[0] - Ss[1]) / (2.0 * eps)
@@ -546,7 +551,8 @@ def _eigen_about_equilibrium(mean, theta, basis, fl, eq, lam, p):
     eq = solve_equilibrium(eqm.base, fl, theta, start=eq)
     if not eq.converged:
         return eq, None, None, None, f"static equilibrium: {eq.message}"
-    system = CoupledSystem(eq.operators, eqm.system.transfer, backend=eqm.system.backend)
+    system = CoupledSystem(eq.operators, eqm.system.transfer, backend=eqm.system.backend,
+                           krylov=eqm.system.krylov)
     blocks = system.blocks(basis.omega, basis.phi, mean.basis.damping, fl)
     sol = solve_eigen(system, blocks, lam, p, s=mean.solution.eigenvector, method="exact",
                       tol=1e-12)
