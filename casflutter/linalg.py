@@ -477,6 +477,12 @@ class ShiftedSolver:
             self._cache.popitem(last=False)
         return entry
 
+    def clear(self) -> None:
+        """Drop every cached factorisation, shifted matrix and preconditioner (the cache
+        budget is per solver: a script that moves on to another system frees this one's)."""
+        self._cache.clear()
+        self._pcache.clear()
+
     @property
     def cached_bytes(self) -> int:
         """Bytes held by the cached factorisations (those that report it), the shifted

@@ -130,6 +130,9 @@ def main(argv=None):
                 "evaluate_km": p.value * (1.0 + 0.02 * sign)}
 
     onset = ck.part("onset", onset_part)
+    # the jig-shape track's factorisations (up to the solver's budget, a quarter of the
+    # memory) are not needed by the parts about the equilibrium, which hold their own
+    model.system.resolvent.solver.clear()
     if onset["mode"] is None:
         text = (f"# Transport wing, 3D Euler ({tag})\n\nNo flutter onset in the sweep at "
                 f"Mach {model.flight.mach}: {onset['track']['summary']}\n")
@@ -178,6 +181,7 @@ def main(argv=None):
                           method="series")
                 series.append({"altitude_km": seg.tolist(), "refreshed_at_km": float(h),
                                "damping": np.asarray(t.eigenvalues)[:, 0].real.tolist()})
+            eqm.system.resolvent.solver.clear()
         return {"rows": rows, "series": series}
 
     static = ck.part("static", static_part)

@@ -123,3 +123,22 @@ def test_superlu_hint_is_logged_once_for_euler_cases(monkeypatch, caplog):
     assert api.superlu_hint(chosen) is None
     monkeypatch.setattr(linalg, "has_pardiso", lambda: True)
     assert api.superlu_hint(euler) is None
+
+
+def test_clear_releases_the_cached_factorisations():
+    import numpy as np
+    import scipy.sparse as sp
+
+    from casflutter.linalg import ShiftedSolver
+
+    n = 600
+    A = sp.diags([np.full(n - 1, -1.0), np.full(n, 4.0), np.full(n - 1, -1.2)], [-1, 0, 1],
+                 format="csc")
+    solver = ShiftedSolver(A, backend="superlu")
+    b = np.ones(n)
+    x = solver.solve(0.3j, b)
+    assert solver.cached_bytes > 0 and solver.counter.factorizations == 1
+    solver.clear()
+    assert solver.cached_bytes == 0
+    np.testing.assert_allclose(solver.solve(0.3j, b), x, rtol=1e-12)
+    assert solver.counter.factorizations == 2          # factored again after clear()
