@@ -68,12 +68,15 @@ class Checkpoint:
         if self.data.get("header") != header:
             self.data = {"header": header}
 
+    def save(self):
+        self.path.write_text(json.dumps(self.data, indent=1, default=float))
+
     def part(self, name, compute):
         if name not in self.data:
             t0 = time.perf_counter()
             self.data[name] = compute()
             self.data.setdefault("timing_s", {})[name] = time.perf_counter() - t0
-            self.path.write_text(json.dumps(self.data, indent=1, default=float))
+            self.save()
         return self.data[name]
 
 
@@ -146,8 +149,13 @@ def main(argv=None):
 
     # 2. equilibrium vs altitude, route-3 damping, route-3 flutter altitude -------------------
     def static_part():
-        rows, series, eq, start = [], [], None, None
+        # every altitude is saved as it is done (a part takes hours on the tiny grid): a
+        # re-run continues after the last one, from the jig shape and its mode
+        done = ck.data.setdefault("static_partial", {"rows": [], "series": []})
+        rows, series, eq, start = done["rows"], done["series"], None, None
         for i, h in enumerate(altitudes):
+            if i < len(rows):
+                continue
             fl = model.flight.with_parameter("altitude", float(h))
             eq = solve_equilibrium(model, fl, start=eq)
             eqm = equilibrium_model(model, eq)
@@ -182,7 +190,8 @@ def main(argv=None):
                 series.append({"altitude_km": seg.tolist(), "refreshed_at_km": float(h),
                                "damping": np.asarray(t.eigenvalues)[:, 0].real.tolist()})
             eqm.system.resolvent.solver.clear()
-        return {"rows": rows, "series": series}
+            ck.save()
+        return ck.data.pop("static_partial")
 
     static = ck.part("static", static_part)
 
@@ -248,7 +257,7 @@ def main(argv=None):
     shape = {"y_m": y.tolist(), "heave_m": eq_eval.x_if[heave].tolist(),
              "twist_deg": np.degrees(eq_eval.x_if[~heave]).tolist()}
     ck.data["static_shape"] = shape
-    ck.path.write_text(json.dumps(ck.data, indent=1, default=float))
+    ck.save()
 
     # -- figures ---------------------------------------------------------------------------
     import matplotlib.pyplot as plt
