@@ -2,7 +2,6 @@
 wing), the exact slit beyond a twisted tip, and the guarantee that the symmetric-section
 grids (on which the 3D validation numbers rest) did not move."""
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -31,29 +30,35 @@ PLANFORMS = {
 }
 SYMMETRIC = ("parabolic4", "naca0012", "naca64a010", "naca65a004", "onera_d")
 
-# sha256 (first 32 hex digits) of the little-endian float64 nodes of the tiny and coarse
-# grids at farfield_chords 20 (the 3D case default) and 25 (make_wing_grid's default),
-# in that order, made by the generator before concave sections were handled (commit
-# 685f3ae). They pin the last bit, so another numpy or libm could change them without a
-# real change of the grid: test_symmetric_sections_keep_their_normals is the portable
-# check of the same guarantee.
-DIGESTS = {
-    ("goland", "parabolic4"): "e56402e4631a0bb4f249486e83f60f88",
-    ("goland", "naca0012"): "3fbac2af8985741de6e9e66b98476242",
-    ("goland", "naca64a010"): "b2ff96778e36fb5f5d2b4be7e9e9d386",
-    ("goland", "naca65a004"): "6f3d1212e530375b4aba20f4efcce4c2",
-    ("goland", "onera_d"): "1aee8b74f7bca2ee86bba7bfad6397a5",
-    ("onera_m6", "parabolic4"): "56594234ce9b874f4ba138211a708227",
-    ("onera_m6", "naca0012"): "d126bf8ec95f1751039e2d91f0df5b8f",
-    ("onera_m6", "naca64a010"): "632ee5543ae30c3231b2f3cb4e5e9ede",
-    ("onera_m6", "naca65a004"): "e1f1837575bc00ae32b743542360bb15",
-    ("onera_m6", "onera_d"): "25d04f6186081b77c11074b894c018f3",
-    ("swept", "parabolic4"): "3f82ac19aef3bc539a8631feae371a8e",
-    ("swept", "naca0012"): "8b4fc5d0ec39533bee0fc83efa026f96",
-    ("swept", "naca64a010"): "35cb1c8e392373f043535363270fc403",
-    ("swept", "naca65a004"): "efdbfaed4fad0bdc3a2842e0d628d793",
-    ("swept", "onera_d"): "3086684888282b5cb1fbfc2aeb401461",
+# A fingerprint of the nodes of the tiny and coarse grids at farfield_chords 20 (the 3D
+# case default) and 25 (make_wing_grid's default), in that order: sum_k cos(1.2345 k) x_k
+# over the flattened nodes, made by the generator before concave sections were handled
+# (commit 685f3ae; the same to the bit as this one under numpy 2, the sha256 of the nodes
+# matched). Compared to 1e-8 (root chords): the last-bit differences of another numpy or
+# libm move it by ~1e-12, any real change of the grid by far more.
+# test_symmetric_sections_keep_their_normals checks the same guarantee another way.
+FINGERPRINTS = {
+    ('goland', 'naca0012'): (89.4586363222, 0.7928035452, 107.6067115336, 0.9989115589),
+    ('goland', 'naca64a010'): (88.7093486925, 0.7972281082, 106.6745957909, 1.004222971),
+    ('goland', 'naca65a004'): (87.4894940405, 0.8252283828, 105.1586091125, 1.0389670462),
+    ('goland', 'onera_d'): (88.0143842286, 0.7935779939, 105.8090158515, 0.9996610555),
+    ('goland', 'parabolic4'): (87.5905828351, 0.8624899964, 105.2846432244, 1.0853158717),
+    ('onera_m6', 'naca0012'): (78.4300627524, 1.0023887168, 96.5709682166, 1.2085965455),
+    ('onera_m6', 'naca64a010'): (77.6739715784, 1.0065414362, 95.6334916585, 1.2136961964),
+    ('onera_m6', 'naca65a004'): (76.4493730187, 1.034888223, 94.118720873, 1.2490007058),
+    ('onera_m6', 'onera_d'): (76.9712437773, 1.0028193772, 94.7605195436, 1.2090721586),
+    ('onera_m6', 'parabolic4'): (76.5514568046, 1.0725305983, 94.2456369204, 1.2957292126),
+    ('swept', 'naca0012'): (83.5968059425, 1.0517151912, 101.9265462367, 1.2584033131),
+    ('swept', 'naca64a010'): (82.765416857, 1.0556953849, 100.8997296943, 1.2634264283),
+    ('swept', 'naca65a004'): (81.6508624666, 1.0846952152, 99.5220506074, 1.2998056128),
+    ('swept', 'onera_d'): (82.4270208449, 1.0513787067, 100.4812655522, 1.2581394804),
+    ('swept', 'parabolic4'): (81.6941153603, 1.1270111292, 99.5760636204, 1.3520117827),
 }
+
+
+def _fingerprint(nodes) -> float:
+    x = np.asarray(nodes, float).ravel()
+    return float(np.cos(np.arange(x.size) * 1.2345) @ x)
 
 
 def _section(name):
@@ -76,15 +81,12 @@ def transport(sc20714):
             for lev in ("tiny", "coarse")}
 
 
-@pytest.mark.parametrize("planform, section", sorted(DIGESTS))
+@pytest.mark.parametrize("planform, section", sorted(FINGERPRINTS))
 def test_symmetric_section_grids_unchanged(planform, section):
-    h = hashlib.sha256()
-    for ff in (20.0, 25.0):
-        for lev in ("tiny", "coarse"):
-            g = make_wing_grid(PLANFORMS[planform], _section(section), lev,
-                               farfield_chords=ff)
-            h.update(np.ascontiguousarray(g.nodes, dtype="<f8").tobytes())
-    assert h.hexdigest()[:32] == DIGESTS[(planform, section)]
+    got = [_fingerprint(make_wing_grid(PLANFORMS[planform], _section(section), lev,
+                                       farfield_chords=ff).nodes)
+           for ff in (20.0, 25.0) for lev in ("tiny", "coarse")]
+    np.testing.assert_allclose(got, FINGERPRINTS[(planform, section)], rtol=0, atol=1e-8)
 
 
 @pytest.mark.parametrize("section", SYMMETRIC)
