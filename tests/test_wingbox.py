@@ -176,14 +176,17 @@ def test_scaling_identities_when_only_the_box_carries_mass():
     assert np.all(w1 > 0.5 * w0 * 1.01)
 
 
-def test_mass_matrix_integrates_the_box_and_non_structural_masses():
+def _fuel_and_engine_beam():
+    """(beam, u, engine, integral): a swept tapered box with fuel and an engine, the unit
+    heave u of every free node (w = 1 beyond the root element, the Hermite shape
+    3 xi^2 - 2 xi^3 inside it) and ``integral(power)``: int mu shape^power ds over the
+    axis by Gauss quadrature, independently of the FE matrices."""
     dm = DistributedMass("fuel", 500.0, 200.0, 0.0, 1.0, 0.45)
     engine = LumpedMass("engine", 4000.0, 6.0, -2.0, -1.2)
     beam = WingboxBeam(**{**UNIFORM, "taper": 0.5, "sweep_deg": 20.0}, elements=30,
                        distributed=(dm,), masses=(engine,))
-    _, M = beam.structure().matrices()
     u = np.zeros(beam.ndof)
-    u[0::5] = 1.0          # unit heave of every free node: w = 1 beyond the root element
+    u[0::5] = 1.0
     lam = cos(radians(beam.axis_sweep_deg))
     l1 = beam.element_length
 
@@ -195,39 +198,29 @@ def test_mass_matrix_integrates_the_box_and_non_structural_masses():
     xg, wg = np.polynomial.legendre.leggauss(40)
     s_out = 0.5 * (xg + 1) * (beam.axis_length - l1) + l1
     s_in, xi = 0.5 * (xg + 1) * l1, 0.5 * (xg + 1)
-    outer = 0.5 * (beam.axis_length - l1) * np.sum(wg * mu(s_out))
-    inner = 0.5 * l1 * np.sum(wg * mu(s_in) * (3 * xi**2 - 2 * xi**3) ** 2)
+
+    def integral(power):
+        outer = 0.5 * (beam.axis_length - l1) * np.sum(wg * mu(s_out))
+        return outer + 0.5 * l1 * np.sum(wg * mu(s_in) * (3 * xi**2 - 2 * xi**3) ** power)
+
+    return beam, u, engine, integral
+
+
+def test_mass_matrix_integrates_the_box_and_non_structural_masses():
+    beam, u, engine, integral = _fuel_and_engine_beam()
+    _, M = beam.structure().matrices()
     # the engine moves with the axis (no slope or twist): its whole mass
-    assert u @ M @ u == pytest.approx(outer + inner + engine.mass, rel=1e-12)
+    assert u @ M @ u == pytest.approx(integral(2) + engine.mass, rel=1e-12)
 
 
 def test_weight_load_integrates_every_mass_against_a_virtual_heave():
-    """W . du = int mu du_z ds + m_engine du_z(engine) for the free-node unit heave du:
-    w = 1 beyond the root element, the Hermite shape 3 xi^2 - 2 xi^3 inside it (W is the
-    consistent load of the clamped root's rigid translation too, so it enters linearly,
-    not squared as in u^T M u)."""
-    dm = DistributedMass("fuel", 500.0, 200.0, 0.0, 1.0, 0.45)
-    engine = LumpedMass("engine", 4000.0, 6.0, -2.0, -1.2)
-    beam = WingboxBeam(**{**UNIFORM, "taper": 0.5, "sweep_deg": 20.0}, elements=30,
-                       distributed=(dm,), masses=(engine,))
+    """W . u = int mu u_z ds + m_engine for the free-node unit heave u (W is the
+    consistent load of the clamped root's rigid translation too, so the root element's
+    shape enters linearly, not squared as in u^T M u)."""
+    beam, u, engine, integral = _fuel_and_engine_beam()
     st = beam.structure()
     W = np.asarray(st.weight_function()(st.pack())).ravel()
-    u = np.zeros(beam.ndof)
-    u[0::5] = 1.0
-    lam = cos(radians(beam.axis_sweep_deg))
-    l1 = beam.element_length
-
-    def mu(s):
-        y = s * lam
-        return (UNIFORM["rho"] * beam.section(y).area
-                + (500.0 + (200.0 - 500.0) * y / beam.semispan) * lam)
-
-    xg, wg = np.polynomial.legendre.leggauss(40)
-    s_out = 0.5 * (xg + 1) * (beam.axis_length - l1) + l1
-    s_in, xi = 0.5 * (xg + 1) * l1, 0.5 * (xg + 1)
-    outer = 0.5 * (beam.axis_length - l1) * np.sum(wg * mu(s_out))
-    inner = 0.5 * l1 * np.sum(wg * mu(s_in) * (3 * xi**2 - 2 * xi**3))
-    assert W @ u == pytest.approx(outer + inner + engine.mass, rel=1e-12)
+    assert W @ u == pytest.approx(integral(1) + engine.mass, rel=1e-12)
 
 
 def test_cantilever_under_its_own_weight_is_nodally_exact():
