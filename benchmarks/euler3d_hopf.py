@@ -27,31 +27,13 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from casflutter.api import build_model, flutter_case, track_case  # noqa: E402
 from casflutter.case import parse_case, read_case_mapping  # noqa: E402
 from casflutter.stability.flutter import solve_flutter  # noqa: E402
+from procmem import reset_peak, status_gb  # noqa: E402  (benchmarks/procmem.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "cases" / "goland_store_euler.yaml"
 #: the doublet lattice of the start (as studies/goland_euler_low_mach.py)
 DLM = {"model": "dlm", "chordwise": 10, "spanwise": 40, "lags": 4, "k_max": 1.3,
        "frequencies": 10}
-
-
-def _status_gb(key: str) -> float:
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1]) * 1024 / 1e9
-    except OSError:
-        pass
-    return float("nan")
-
-
-def _reset_peak():
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-    except OSError:
-        pass
 
 
 def _case(path: Path, aero: dict):
@@ -64,7 +46,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default=str(CASE))
     ap.add_argument("--level", default="coarse", choices=("tiny", "coarse", "medium"))
-    ap.add_argument("--preconditioner", default="auto", choices=("auto", "lu1", "ilu0"))
+    ap.add_argument("--preconditioner", default="auto",
+                    choices=("auto", "lu1", "lu1s", "ilu0"))
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "out" / "euler3d_hopf.json"))
     args = ap.parse_args(argv)
     path = Path(args.case).resolve()
@@ -92,10 +75,10 @@ def main(argv=None):
                        "cells": int(model.aero.fv.n_cells),
                        "unknowns": int(model.system.operators.n_fluid),
                        "backend": model.system.backend, "krylov": model.system.krylov,
-                       "steady": model.steady.info, "peak_memory_gb": _status_gb("VmHWM")}
+                       "steady": model.steady.info, "peak_memory_gb": status_gb("VmHWM")}
     print(json.dumps(record, default=float), flush=True)
 
-    _reset_peak()
+    reset_peak()
     lam0 = 1j * dlm.frequency * model.system.ref_length / dlm.speed
     t0 = time.perf_counter()
     point = solve_flutter(model.residual("2"), model.flight, "altitude", dlm.value, lam0,
@@ -112,7 +95,7 @@ def main(argv=None):
                       "matvecs": c.matvecs, "preconditioner_builds": c.preconditioner_builds,
                       "preconditioner_applies": c.preconditioner_applies,
                       "factorizations": c.factorizations,
-                      "peak_memory_gb": _status_gb("VmHWM")}
+                      "peak_memory_gb": status_gb("VmHWM")}
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(record, indent=1, default=float))

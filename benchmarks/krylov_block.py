@@ -49,44 +49,12 @@ from casflutter import api
 from casflutter.case import load_case
 from casflutter.krylov import DEFAULT_RTOL, KrylovCounter, KrylovSolver, build_preconditioner
 from casflutter.linalg import has_pardiso, pardiso_analysis
+from procmem import meminfo_gb, reset_peak, status_gb  # benchmarks/procmem.py
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "cases" / "goland_euler.yaml"
 SHIFTS = (0.30j,)
 REUSE_SHIFTS = (-0.01 + 0.30j, 0.40j)
-
-
-def _status_gb(key: str) -> float:
-    """A /proc/self/status memory field (VmRSS, VmHWM) in GB (nan off Linux)."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1]) * 1024 / 1e9
-    except OSError:
-        pass
-    return float("nan")
-
-
-def _meminfo_gb(key: str) -> float:
-    """A /proc/meminfo field (MemAvailable: what the other jobs leave) in GB (inf off Linux)."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1]) * 1024 / 1e9
-    except OSError:
-        pass
-    return float("inf")
-
-
-def _reset_peak():
-    """Reset the process's resident high-water mark (Linux >= 4.0; else a no-op)."""
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-    except OSError:
-        pass
 
 
 def _residual(a, X, B):
@@ -116,18 +84,18 @@ def _one_preconditioner(name, a, a1, rhs, left, block, max_gb, series_term, base
         # what the process would hold: now + the factor + the FGMRES bases (V and Z of
         # restart + 1 complex vectors per column of the block)
         bases = 2 * 61 * a.shape[0] * block * 16 / 1e9
-        total = _status_gb("VmRSS") + out["analysis"]["memory_gb"] + bases
+        total = status_gb("VmRSS") + out["analysis"]["memory_gb"] + bases
         out["predicted_peak_gb"] = total
-        available = _meminfo_gb("MemAvailable")
+        available = meminfo_gb("MemAvailable")
         out["available_gb"] = available
-        if total > max_gb or total - _status_gb("VmRSS") > available:
+        if total > max_gb or total - status_gb("VmRSS") > available:
             out["skipped"] = (f"predicted peak {total:.1f} GB (factor "
                               f"{out['analysis']['memory_gb']:.1f} GB by PARDISO's analysis, "
                               f"bases {bases:.1f} GB) > --max-gb {max_gb} or more than the "
                               f"{available:.1f} GB available")
             return out, None, None
-    _reset_peak()
-    rss0 = _status_gb("VmRSS")
+    reset_peak()
+    rss0 = status_gb("VmRSS")
     t0 = time.perf_counter()
     prec = build_preconditioner(name, a1 if name.startswith("lu1") else a)
     out["setup_s"] = time.perf_counter() - t0
@@ -144,7 +112,7 @@ def _one_preconditioner(name, a, a1, rhs, left, block, max_gb, series_term, base
         X1, out["forward_one_at_a_time"] = _solve(a, prec, rhs, 1)
         out["forward_one_at_a_time"]["solution_difference"] = float(
             np.linalg.norm(X1 - X) / np.linalg.norm(X))
-    out["peak_memory_gb"] = _status_gb("VmHWM")
+    out["peak_memory_gb"] = status_gb("VmHWM")
     out["peak_increase_gb"] = out["peak_memory_gb"] - rss0
     return out, prec, (X, Y)
 
