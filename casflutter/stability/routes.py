@@ -107,6 +107,11 @@ class Route:
         """Raise RouteNotAvailableError if the model cannot run this route."""
         _check_structure(self, model)
 
+    def check_resolvent(self, resolvent: str | None) -> None:
+        """Raise ValueError for an unknown resolvent name (None: the route's own)."""
+        if resolvent not in (None, "series", "exact"):
+            raise ValueError(f"resolvent: 'series', 'exact' or None, not {resolvent!r}")
+
     def mean_state(self, model, flight=None, **kwargs) -> MeanState:
         """The mean solution this route is warm-started from (see :func:`mean_state`)."""
         self.check(model)
@@ -143,6 +148,7 @@ class Route:
         series' at the sample's eigenvalue, :func:`interface_basis_check`), "exact" by
         solves at every Newton iterate; default the route's own.
         """
+        self.check_resolvent(resolvent)
         blocks = self.blocks(mean, theta, basis=basis)
         sol = mean.solution
         if (resolvent or self.resolvent) == "series":
@@ -181,6 +187,13 @@ class _Route3(Route):
                 "route 1+2+3: the static equilibrium does not carry the far-field vortex "
                 "circulation (use farfield_vortex: false, or route 1 or 2)")
 
+    def check_resolvent(self, resolvent: str | None) -> None:
+        """Only the exact resolvent: the operators are re-linearised at every sample."""
+        super().check_resolvent(resolvent)
+        if resolvent == "series":
+            raise RouteNotAvailableError("route 1+2+3 re-linearises at every sample: it has "
+                                         "no interface basis (resolvent)")
+
     def mean_state(self, model, flight=None, *, theta=None, **kwargs) -> MeanState:
         """Mean solution about the static aeroelastic equilibrium at the mean theta (the
         route-2 eigenproblem of the re-linearised model; ``mean.equilibrium`` holds it).
@@ -208,12 +221,14 @@ class _Route3(Route):
         return mean
 
     def eigen(self, mean: MeanState, theta=None, *, basis=None, tol: float = 1e-12,
-              maxiter: int = 30, on_failure: str = "return"):
-        """Exact route 1+2+3 at theta: equilibrium re-solved and re-linearised."""
+              maxiter: int = 30, on_failure: str = "return", resolvent: str | None = None):
+        """Exact route 1+2+3 at theta: equilibrium re-solved and re-linearised (the
+        resolvent is always the exact one of the re-linearised operators)."""
         from casflutter.stability.equilibrium import route3_eigen
 
         if basis is not None:
             raise ValueError("route 1+2+3 computes the modes at theta itself")
+        self.check_resolvent(resolvent)
         return route3_eigen(mean, theta, tol=tol, maxiter=maxiter, on_failure=on_failure)
 
     def residual(self, mean: MeanState) -> SchurResidual:

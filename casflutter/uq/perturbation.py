@@ -69,8 +69,7 @@ class UQContext:
         """(value, converged, residual, message, frequency rad/s) at set vector theta."""
         full = self.smap.full(theta)
         if self.quantity == "damping":
-            kw = {"resolvent": self.resolvent} if self.resolvent else {}
-            sol = self.route.eigen(self.mean, full, tol=tol, **kw)
+            sol = self.route.eigen(self.mean, full, tol=tol, resolvent=self.resolvent)
             return (float(sol.eigenvalue_physical.real), bool(sol.success),
                     float(sol.residual_history[-1]), sol.message,
                     float(sol.eigenvalue_physical.imag))
@@ -96,16 +95,12 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
     flight condition (default the case's), the route, and for "flutter" the mean Hopf
     point (from the mean eigen-solution). ``resolvent`` "series" evaluates route 1+2
     damping samples on the interface basis (:meth:`Route.eigen`)."""
-    if resolvent not in (None, "series", "exact"):
-        raise ValueError(f"resolvent: 'series', 'exact' or None, not {resolvent!r}")
     if quantity not in QUANTITIES:
         raise ValueError(f"unknown quantity {quantity!r}; choose from {QUANTITIES}")
     r = get_route(route, model)
+    r.check_resolvent(resolvent)             # before the mean solve, not at the first sample
     smap = StructureMap(model.structure, uset)
     mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms)
-    if resolvent is not None and r.name == "3":
-        raise RouteNotAvailableError("route 1+2+3 re-linearises at every sample: it has no "
-                                     "interface basis (resolvent)")
     ctx = UQContext(model=model, uset=uset, route=r, quantity=quantity, mean=mean,
                     smap=smap, parameter=flutter_parameter(model), resolvent=resolvent)
     if quantity == "flutter" and r.name == "3":
