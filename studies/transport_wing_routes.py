@@ -52,7 +52,7 @@ from casflutter.uq.adapt import uncertain_set  # noqa: E402
 from casflutter.uq.montecarlo import monte_carlo  # noqa: E402
 from casflutter.uq.parameters import UncertainSet  # noqa: E402
 from casflutter.uq.pce import PolynomialChaos, polynomial_chaos  # noqa: E402
-from casflutter.uq.perturbation import context, perturbation  # noqa: E402
+from casflutter.uq.perturbation import perturbation  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LABEL = {"1": "route 1", "2": "route 1+2", "3": "route 1+2+3"}

@@ -300,7 +300,6 @@ def test_lumped_mass_moves_as_a_point_on_a_rigid_arm():
 
 # -- case file, API and aerodynamic models ------------------------------------------------
 
-import copy  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import yaml  # noqa: E402

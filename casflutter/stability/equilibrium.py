@@ -52,7 +52,6 @@ from casflutter.linalg import ShiftedSolver
 from casflutter.stability.eigen import solve_eigen
 from casflutter.stability.flutter import EigenSensitivity, eigen_sensitivity
 from casflutter.stability.system import CoupledSystem
-from casflutter.structure.modes import ModeMap
 
 __all__ = ["StaticEquilibrium", "EquilibriumModel", "Route3Flutter", "solve_equilibrium",
            "equilibrium_model", "route3_eigen", "route3_sensitivity", "route3_flutter"]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from casflutter.stability.flutter import eigen_sensitivity, solve_flutter
-from casflutter.stability.routes import RouteNotAvailableError, get_route
+from casflutter.stability.routes import get_route
 from casflutter.uq.adapt import StructureMap
 from casflutter.uq.linearised import first_order_moments, gaussian_pdf
 
