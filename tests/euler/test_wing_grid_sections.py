@@ -33,8 +33,8 @@ SYMMETRIC = ("parabolic4", "naca0012", "naca64a010", "naca65a004", "onera_d")
 # A fingerprint of the nodes of the tiny and coarse grids at farfield_chords 20 (the 3D
 # case default) and 25 (make_wing_grid's default), in that order: sum_k cos(1.2345 k) x_k
 # over the flattened nodes, made by the generator before concave sections were handled
-# (commit 685f3ae; the same to the bit as this one under numpy 2, the sha256 of the nodes
-# matched). Compared to 1e-8 (root chords): the last-bit differences of another numpy or
+# (commit 685f3ae; the present one differs by <= 4e-18 in a few wall nodes beyond the tip,
+# where the wall row is now the wall nodes themselves). Compared to 1e-8 (root chords): the last-bit differences of another numpy or
 # libm move it by ~1e-12, any real change of the grid by far more.
 # test_symmetric_sections_keep_their_normals checks the same guarantee another way.
 FINGERPRINTS = {

@@ -55,12 +55,12 @@ around the section from the trailing-edge bisector, never drops by more than
 orthogonality where the fit pools the drop (SC(2)-0714: the lower surface aft of 30 %
 chord, up to 17.7 deg at the trailing edge; elsewhere < 0.2 deg, the interpolation
 wiggles). The symmetric sections (parabolic, NACA 4-digit and 6A, the ONERA D file) drop
-by 0.06 deg or less and keep their normals, so their grids are unchanged bit for bit.
+by 0.06 deg or less and keep their normals, so their grids are unchanged (the wall row
+beyond the tip is the wall nodes themselves, which moved a few of its nodes by ~1e-18).
 Camber needs nothing else: the cap closes a section onto the line z = 0 of the unit
-section (z scaled by f) like a symmetric one, and the slit closes exactly (a slit pair
-that rounds apart takes the wall node). The thickness form's normals (camber
-removed) are no cure: the SC(2)-0714 thickness form is itself concave aft (a 9.7 deg
-drop) and folds the tapered wing the same way.
+section (z scaled by f) like a symmetric one, and the slit closes exactly. The thickness
+form's normals (camber removed) are no cure: the SC(2)-0714 thickness form is itself
+concave aft (a 9.7 deg drop) and folds the tapered wing the same way.
 
 Cells, faces and ids. ``nodes`` (ni, nj, nk, 3) with ni = ni_c + 1 etc.; cells
 (ni_c, nj_c, nk_c) with cell ``(i, j, k)`` between nodes i..i+1, j..j+1, k..k+1 and flat id
@@ -723,17 +723,11 @@ def make_wing_grid(planform: WingPlanform | None = None, section="parabolic4",
          + h01 * xf[:, None, None] + h11 * R * ex[:, None, None])
     Z = (h00 * (Zw - dZw)[:, None] + decay * dZw[:, None] + h10 * R * Nz[:, None]
          + h01 * zf[:, None, None] + h11 * R * ez[:, None, None])
-    # At the wall this is (Xw - dXw) + dXw, Xw only to round-off, and the two nodes of a
-    # slit pair can round apart (by ~1e-18 in z on a twisted tip without dihedral, for any
-    # section). Such a pair takes the wall node, where it coincides exactly; pairs that
-    # already coincide (all of the Goland, ONERA M6 and swept test grids) keep their bits.
-    iu = np.arange(1, nic // 2)
-    il = nic - iu
-    slit = slice(nkw + nkc, None)
-    for A, W in ((X, Xw), (Z, Zw)):
-        apart = A[iu, 0, slit] != A[il, 0, slit]
-        A[iu, 0, slit] = np.where(apart, W[iu, slit], A[iu, 0, slit])
-        A[il, 0, slit] = np.where(apart, W[il, slit], A[il, 0, slit])
+    # At the wall (s = 0) every radial line starts at its wall node; the sum above gives
+    # (Xw - dXw) + dXw there, Xw only to round-off, and the two nodes of a slit pair could
+    # round apart (by ~1e-18 in z on a twisted tip without dihedral): the wall row is the
+    # wall nodes themselves, whose slit pairs coincide exactly.
+    X[:, 0], Z[:, 0] = Xw, Zw
     # Planes clustered at the tip and the cap would make cells of aspect ratio ~1e3-1e4
     # far from the wing (y-spacing ~1e-3 c against ~2 c around). Away from the wall the
     # planes fan out towards an outer distribution y_far (uniform on the wing, mildly
