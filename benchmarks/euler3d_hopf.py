@@ -9,8 +9,14 @@ accepted by the exact residual, each of its linear solves a Krylov solve to 1e-1
 wall times, linear solves, FGMRES iterations, preconditioner builds, the exact residual
 history, peak memory (the process high-water mark, reset after the build).
 
+Where the doublet lattice has no onset (the store wing at M 0.91), ``--start-from`` takes
+the start from an Euler onset on a coarser level instead: the record of
+studies/goland_store_euler.py (its ``mean.flutter`` points; the modal eigenvector carries
+over, the structure is the same).
+
 Usage: python benchmarks/euler3d_hopf.py [--case cases/goland_store_euler.yaml]
-       [--level coarse] [--preconditioner auto|lu1|ilu0] [--out PATH]
+       [--level coarse] [--preconditioner auto|lu1|lu1s|ilu0]
+       [--start-from studies/out/goland_store_euler_tiny.json] [--out PATH]
 """
 
 from __future__ import annotations
@@ -21,6 +27,9 @@ import os
 import platform
 import time
 from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -42,12 +51,31 @@ def _case(path: Path, aero: dict):
     return parse_case(mapping, str(path), base_dir=path.parent)
 
 
+def _recorded_onset(path: Path) -> SimpleNamespace:
+    """The highest successful mean flutter onset of a study record (value km, frequency
+    rad/s, speed m/s, 1-based mode, modal eigenvector)."""
+    record = json.loads(path.read_text())
+    points = [p for p in record.get("mean", {}).get("flutter", []) if p.get("success")]
+    if not points:
+        raise SystemExit(f"{path}: no mean flutter onset in the record")
+    p = max(points, key=lambda q: q["value"])
+    vec = p["eigenvector"]              # casflutter.results.to_jsonable: {"re", "im"}
+    vec = np.asarray(vec["re"]) + 1j * np.asarray(vec["im"])
+    level = record.get("header", {}).get("level", "?")
+    return SimpleNamespace(value=float(p["value"]), frequency=float(p["frequency"]),
+                           speed=float(p["speed"]), mode=int(p["mode"]), eigenvector=vec,
+                           source=f"{level} grid, {path.name}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default=str(CASE))
     ap.add_argument("--level", default="coarse", choices=("tiny", "coarse", "medium"))
     ap.add_argument("--preconditioner", default="auto",
                     choices=("auto", "lu1", "lu1s", "ilu0"))
+    ap.add_argument("--start-from", metavar="RECORD",
+                    help="JSON record of an Euler study on a coarser level whose highest "
+                         "mean flutter onset is the start (default: the doublet lattice)")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "out" / "euler3d_hopf.json"))
     args = ap.parse_args(argv)
     path = Path(args.case).resolve()
@@ -56,16 +84,21 @@ def main(argv=None):
               "machine": {"cpus": os.cpu_count(), "python": platform.python_version()}}
 
     t0 = time.perf_counter()
-    dlm_model = build_model(_case(path, DLM))
-    tracked = track_case(dlm_model)
-    onsets = [p for p in flutter_case(dlm_model, tracked, route="2", kinds=("onset",))
-              if p.success]
-    if not onsets:
-        raise SystemExit(f"{path.name}: the doublet lattice has no flutter onset in the sweep")
-    dlm = max(onsets, key=lambda p: p.value)
-    record["start"] = {"model": "doublet lattice", "altitude_km": dlm.value,
-                       "frequency_rad_s": dlm.frequency, "speed": dlm.speed,
-                       "mode": dlm.mode, "wall_s": time.perf_counter() - t0}
+    if args.start_from:
+        start = _recorded_onset(Path(args.start_from))
+        source = f"Euler, {start.source}"
+    else:
+        dlm_model = build_model(_case(path, DLM))
+        tracked = track_case(dlm_model)
+        onsets = [p for p in flutter_case(dlm_model, tracked, route="2", kinds=("onset",))
+                  if p.success]
+        if not onsets:
+            raise SystemExit(f"{path.name}: the doublet lattice has no flutter onset in the "
+                             f"sweep (use --start-from)")
+        start, source = max(onsets, key=lambda p: p.value), "doublet lattice"
+    record["start"] = {"model": source, "altitude_km": start.value,
+                       "frequency_rad_s": start.frequency, "speed": start.speed,
+                       "mode": start.mode, "wall_s": time.perf_counter() - t0}
 
     aero = dict(read_case_mapping(path)["aero"], level=args.level,
                 preconditioner=args.preconditioner)
@@ -79,10 +112,10 @@ def main(argv=None):
     print(json.dumps(record, default=float), flush=True)
 
     reset_peak()
-    lam0 = 1j * dlm.frequency * model.system.ref_length / dlm.speed
+    lam0 = 1j * start.frequency * model.system.ref_length / start.speed
     t0 = time.perf_counter()
-    point = solve_flutter(model.residual("2"), model.flight, "altitude", dlm.value, lam0,
-                          dlm.eigenvector, mode=dlm.mode - 1, sensitivities=False)
+    point = solve_flutter(model.residual("2"), model.flight, "altitude", start.value, lam0,
+                          start.eigenvector, mode=start.mode - 1, sensitivities=False)
     wall = time.perf_counter() - t0
     c = model.system.resolvent.counter
     record["hopf"] = {"converged": point.success, "message": point.message,
@@ -100,7 +133,7 @@ def main(argv=None):
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(record, indent=1, default=float))
     h = record["hopf"]
-    print(f"{path.name} {args.level}: start (doublet lattice) {dlm.value:.3f} km; Euler "
+    print(f"{path.name} {args.level}: start ({source}) {start.value:.3f} km; Euler "
           f"{'converged' if point.success else 'NOT converged'} {point.value:.3f} km, "
           f"omega {point.frequency:.2f} rad/s, exact residual {h['residual_history'][-1]:.1e}; "
           f"{wall:.0f} s, {h['solves']} solves, {h['krylov_iterations']} FGMRES its "

@@ -30,7 +30,11 @@
     run / CPU seconds of the parallel one (caller + workers; 1 = going parallel added no
     work), and the free cores found by a probe (`capacity`: a CPU-bound loop alone and as
     2 concurrent processes, before and after the workload), with
-    ``efficiency_vs_free_cores`` = T_serial / (min(free cores, 2) T).
+    ``efficiency_vs_free_cores`` = T_serial / (min(free cores, 2) T). CPU seconds
+    themselves drift with the host (hyperthread siblings and other guests), so each run
+    also records the probe loop's single-core time just before it (``probe_t_1``), its
+    CPU seconds in probe loops (``work_ratio`` compares those) and the share of CPU time
+    the hypervisor stole during it (``steal_fraction``, /proc/stat).
 
 The machine is shared: only ratios measured in the same run mean anything; the load
 average is recorded per part. Run ``python benchmarks/scaling.py`` (~15 min, loaded),
@@ -66,7 +70,7 @@ if str(ROOT) not in sys.path:
 from casflutter.api import build_model  # noqa: E402
 from casflutter.uq.adapt import uncertain_set  # noqa: E402
 from casflutter.uq.montecarlo import monte_carlo  # noqa: E402
-from casflutter.uq.parallel import SINGLE_THREAD_ENV  # noqa: E402
+from casflutter.uq.parallel import SINGLE_THREAD_ENV, local_cluster  # noqa: E402
 from casflutter.uq.perturbation import context  # noqa: E402
 
 DEFAULT_OUT = ROOT / "benchmarks" / "out" / "scaling.json"
@@ -295,6 +299,25 @@ def _cpu(who) -> float:
     return u.ru_utime + u.ru_stime
 
 
+def _host_ticks():
+    """(busy, steal, total) clock ticks of all CPUs so far (/proc/stat; None elsewhere).
+    Steal is the time the hypervisor ran someone else on our virtual CPUs."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    user, nice, system, idle, iowait, irq, softirq, steal = (fields + [0] * 8)[:8]
+    return (user + nice + system + irq + softirq, steal, sum(fields[:8]))
+
+
+def _steal_fraction(t0, t1) -> float | None:
+    """Share of the CPUs' time stolen by the host between two :func:`_host_ticks`."""
+    if t0 is None or t1 is None or t1[2] == t0[2]:
+        return None
+    return (t1[1] - t0[1]) / (t1[2] - t0[2])
+
+
 def _worker_cpu(client) -> float:
     """CPU seconds used so far by every worker process of a Dask client (0 without)."""
     if client is None:
@@ -320,8 +343,13 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
     def timed(label, client=None, **extra):
         """One run: wall time and CPU seconds of this process, its reaped children
         (the process pool) and, with a Dask client, of every worker process."""
+        # the single-core speed just before the run: CPU seconds are not a measure of
+        # work on a shared host (the same serial workload took 312 CPU s one day and 491
+        # another), CPU s / t_1 is (in probe loops)
+        t1 = capacity(1)["t_1"]
         c0 = _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
         w0 = _worker_cpu(client)
+        h0 = _host_ticks()
         t = time.perf_counter()
         if client is not None:
             extra["scheduler"] = client
@@ -329,21 +357,25 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
         wall = time.perf_counter() - t
         cpu = (_cpu(resource.RUSAGE_SELF) - c0[0], _cpu(resource.RUSAGE_CHILDREN) - c0[1],
                _worker_cpu(client) - w0)
+        steal = _steal_fraction(h0, _host_ticks())
         runs[label] = {"wall": wall, "n_converged": r.n_converged,
                        "workers": 1 if label == "serial" else workers,
-                       "cpu": sum(cpu), "cpu_caller": cpu[0], "cpu_workers": cpu[1] + cpu[2]}
-        print(f"{work['name']} {label}: {wall:.2f} s, {sum(cpu):.2f} CPU s", flush=True)
+                       "cpu": sum(cpu), "cpu_caller": cpu[0], "cpu_workers": cpu[1] + cpu[2],
+                       "probe_t_1": t1, "cpu_in_probe_loops": sum(cpu) / t1,
+                       "steal_fraction": steal}
+        print(f"{work['name']} {label}: {wall:.2f} s, {sum(cpu):.2f} CPU s "
+              f"({sum(cpu) / t1:.1f} probe loops), steal "
+              f"{'-' if steal is None else f'{100 * steal:.0f} %'}", flush=True)
         return r
 
     serial = timed("serial")
     procs = timed("processes", workers=workers, builder=build_model)
     same = {"processes": bool(np.array_equal(serial.values, procs.values, equal_nan=True))}
     if dask:
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client
 
         t = time.perf_counter()
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, env=dict(SINGLE_THREAD_ENV))
+        cluster = local_cluster(workers)        # casflutter's, as --scheduler local
         client = Client(cluster)
         start = time.perf_counter() - t
         try:
@@ -368,6 +400,10 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
             # CPU seconds of the serial run over those of this one: 1 = no work added
             # by going parallel; bounds the efficiency reachable on idle cores
             r["cpu_ratio"] = runs["serial"]["cpu"] / r["cpu"]
+            # the same in probe loops: the work added, with the host's speed changes
+            # between the runs taken out
+            r["work_ratio"] = (runs["serial"]["cpu_in_probe_loops"]
+                               / r["cpu_in_probe_loops"])
     if "dask" in runs:
         runs["dask"]["efficiency_with_cluster_start"] = (
             t_serial / (workers * runs["dask"]["wall_with_cluster_start"]))
@@ -404,8 +440,9 @@ def table(record: dict) -> str:
     lines.append("(c) workers: wall s, efficiency T_serial / (n T)")
     for p in record["parallel"]:
         cells = [f"{k} {v['wall']:.2f} s" + (f" (eff {v['efficiency']:.2f}, cpu ratio "
-                                              f"{v['cpu_ratio']:.2f})" if "efficiency"
-                                              in v else "")
+                                              f"{v['cpu_ratio']:.2f}, work ratio "
+                                              f"{v.get('work_ratio', float('nan')):.2f})"
+                                              if "efficiency" in v else "")
                  for k, v in p["runs"].items()]
         lines.append(f"  {p['workload']} ({p['n']} samples, {p['free_cores']:.2f} free "
                      f"cores): " + ", ".join(cells)

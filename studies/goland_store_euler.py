@@ -11,11 +11,14 @@ Run ``python studies/goland_store_euler.py [--level coarse] [--machs 0.80 0.85 0
    altitude (the stable side: flutter is below).
 4. Route 1 vs 1+2 at the mean flutter condition: sensitivities of the damping and of the
    flutter altitude (implicit function theorem), an N-sample Monte Carlo of the damping
-   on one design (route 1+2 on the interface basis), the IPOPT interval of the damping
-   over +-3 sigma, the route correlation.
+   on one design, the IPOPT interval of the damping over +-3 sigma, the route
+   correlation. Route 1+2 runs on the interface basis (the mean's resolvent series, no
+   factorisation per sample or IPOPT iterate; parts 3 and 4 alike).
 
 Writes JSON, a markdown summary and PNG figures to ``studies/out/`` (file names carry the
-grid level). The steady states are cached (``aero.cache_dir``), so a re-run skips them.
+grid level). Every part is checkpointed in the JSON (a re-run continues after the last
+finished part, each Mach point a part of its own); the steady states are cached
+(``aero.cache_dir``).
 """
 
 from __future__ import annotations
@@ -27,14 +30,13 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
-import json  # noqa: E402
-import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from casflutter.api import build_model, flutter_case, track_case  # noqa: E402
 from casflutter.case import load_case  # noqa: E402
+from casflutter.io.checkpoint import Checkpoint  # noqa: E402
 from casflutter.uq.adapt import uncertain_set  # noqa: E402
 from casflutter.uq.interval import interval  # noqa: E402
 from casflutter.uq.montecarlo import monte_carlo  # noqa: E402
@@ -42,6 +44,8 @@ from casflutter.uq.perturbation import context, perturbation  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LABEL = {"1": "route 1", "2": "route 1+2"}
+#: route 1+2 on the interface basis (route 1 has its own series)
+RESOLVENT = {"1": None, "2": "series"}
 
 
 def case_at(case, *, level, mach=None):
@@ -68,116 +72,125 @@ def main(argv=None):
                     help="km above the flutter altitude for the damping analyses")
     ap.add_argument("--out", default=str(ROOT / "studies" / "out"))
     args = ap.parse_args(argv)
+    if args.samples < 10:
+        ap.error("--samples: must be >= 10")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     tag = f"goland_store_euler_{args.level}"
-    t_start = time.perf_counter()
     base = load_case(args.case)
-    record = {"case": base.name, "level": args.level}
-
-    # 1. modes vs altitude, flutter altitude ---------------------------------------------
+    ck = Checkpoint(out / f"{tag}.json", {"case": base.name, "level": args.level,
+                                          "samples": args.samples, "above": args.above})
     model = build_model(case_at(base, level=args.level))
-    steady = model.aero.steady(model.flight)
-    record["grid"] = {"cells": int(model.aero.fv.n_cells), "steady": steady.info}
-    tracked, onsets = flutter_altitude(model)
-    record["track"] = tracked.to_dict()
-    record["flutter"] = [p.to_dict() for p in onsets]
-    if not onsets:
-        # a result too: write the track and say so, the later parts need a flutter point
-        import matplotlib.pyplot as plt
 
-        from casflutter import plotting
-
-        fig = plotting.damping_frequency(tracked)
-        fig.savefig(out / f"{tag}_track.png", dpi=120)
-        plt.close(fig)
-        (out / f"{tag}.json").write_text(json.dumps(record, indent=1, default=float))
-        text = (f"# Goland wing with tip store, 3D Euler ({args.level} grid)\n\nNo flutter "
-                f"onset in the sweep at Mach {model.flight.mach}: {tracked.summary()}\n\n"
-                f"![track]({tag}_track.png)\n")
-        (out / f"{tag}.md").write_text(text)
-        print(text)
-        return
-    fp = max(onsets, key=lambda p: p.value)      # the highest onset: flutter below it
-    mode = int(fp.mode)                          # 1-based
-    timing = {"mean": time.perf_counter() - t_start}
-
-    # 2. flutter altitude vs Mach ----------------------------------------------------------
-    by_mach = [(model.flight.mach, fp.value, fp.frequency)]
-    for mach in args.machs:
-        try:
-            m = build_model(case_at(base, level=args.level, mach=mach))
-            _, pts = flutter_altitude(m)
-        except Exception as exc:  # a failed Mach point is recorded, the study goes on
-            record.setdefault("mach_failures", {})[str(mach)] = str(exc)
-            continue
-        if pts:
-            p = max(pts, key=lambda q: q.value)
-            by_mach.append((mach, p.value, p.frequency))
-        else:
-            by_mach.append((mach, float("nan"), float("nan")))
-    by_mach.sort()
-    record["flutter_vs_mach"] = by_mach
-    timing["mach"] = time.perf_counter() - t_start - timing["mean"]
-
-    # 3. and 4. damping analyses just above the flutter altitude ---------------------------
-    uset = uncertain_set(model.case)
-    flight = model.flight.with_parameter("altitude", fp.value + args.above)
-    lo, hi = uset.bounds(3.0)
-    store_x = np.linspace(lo[0], hi[0], 7)
-    real_parts = np.full((model.basis.n_modes, store_x.size), np.nan)
-    for j in range(model.basis.n_modes):
-        ctx = context(model, uset, route="2", quantity="damping", flight=flight, mode=j + 1)
-        for i, x in enumerate(store_x):
-            value, ok, *_ = ctx.evaluate(np.array([x]))
-            real_parts[j, i] = value if ok else np.nan
-    record["store_position"] = {"altitude_km": flight.parameter("altitude"),
-                                "store_x": store_x.tolist(), "real_parts": real_parts.tolist()}
-    routes = {}
-    for r in ("1", "2"):
-        res = {}
-        ctx = context(model, uset, route=r, quantity="damping", flight=flight, mode=mode)
-        res["damping"] = perturbation(model, uset, quantity="damping", route=r, ctx=ctx)
-        res["mc"] = monte_carlo(model, uset, args.samples, route=r, quantity="damping",
-                                seed=model.case.analyses.uq.seed, ctx=ctx)
-        res["interval"] = interval(model, uset, route=r, k_sigma=3, ctx=ctx)
-        ctxf = context(model, uset, route=r, quantity="flutter", flight=flight, mode=mode)
-        res["flutter"] = perturbation(model, uset, quantity="flutter", route=r, ctx=ctxf)
-        routes[r] = res
-    a, b = routes["1"]["mc"], routes["2"]["mc"]
-    ok = a.converged & b.converged
-    corr = float(np.corrcoef(a.values[ok], b.values[ok])[0, 1]) if ok.sum() > 2 else np.nan
-    record["routes"] = {r: {"damping": v["damping"].to_dict(), "flutter": v["flutter"].to_dict(),
-                            "interval": v["interval"].to_dict(),
-                            "mc": {"mean": v["mc"].mean, "std": v["mc"].std,
-                                   "failed": v["mc"].n_failed,
-                                   "per_sample_s": v["mc"].per_sample_s}}
-                        for r, v in routes.items()}
-    record["route_correlation"] = corr
-    timing["total"] = time.perf_counter() - t_start
-    record["timing_s"] = timing
-    (out / f"{tag}.json").write_text(json.dumps(record, indent=1, default=float))
-
-    # -- figures --------------------------------------------------------------------------
     import matplotlib.pyplot as plt
 
     from casflutter import plotting
 
     files = []
-    fig = plotting.damping_frequency(tracked)
-    files.append(out / f"{tag}_track.png")
-    fig.savefig(files[-1], dpi=120)
-    plt.close(fig)
+
+    def save(fig, name):
+        files.append(out / f"{tag}_{name}.png")
+        fig.savefig(files[-1], dpi=120)
+        plt.close(fig)
+
+    # 1. modes vs altitude, flutter altitude ---------------------------------------------
+    def mean_part():
+        steady = model.aero.steady(model.flight)
+        tracked, onsets = flutter_altitude(model)
+        save(plotting.damping_frequency(tracked), "track")     # the Track object: now
+        return {"grid": {"cells": int(model.aero.fv.n_cells), "steady": steady.info},
+                "track": tracked.to_dict(), "track_summary": tracked.summary(),
+                "flutter": [p.to_dict() for p in onsets]}
+
+    mean = ck.part("mean", mean_part)
+    files[:] = [out / f"{tag}_track.png"]
+    # the track's factorisations are not needed by the parts about one flight condition
+    model.system.resolvent.solver.clear()
+    if not mean["flutter"]:
+        # a result too: the later parts need a flutter point
+        text = (f"# Goland wing with tip store, 3D Euler ({args.level} grid)\n\nNo flutter "
+                f"onset in the sweep at Mach {model.flight.mach}: {mean['track_summary']}"
+                f"\n\n![track]({tag}_track.png)\n")
+        (out / f"{tag}.md").write_text(text)
+        print(text)
+        return
+    fp = max(mean["flutter"], key=lambda p: p["value"])   # the highest onset: flutter below
+    mode = int(fp["mode"])                                  # 1-based
+
+    # 2. flutter altitude vs Mach ----------------------------------------------------------
+    def mach_part(mach):
+        def compute():
+            try:
+                m = build_model(case_at(base, level=args.level, mach=mach))
+                _, pts = flutter_altitude(m)
+                m.system.resolvent.solver.clear()
+            except Exception as exc:  # a failed Mach point is recorded, the study goes on
+                return {"mach": mach, "failure": str(exc)}
+            if not pts:
+                return {"mach": mach, "altitude_km": float("nan"), "frequency": float("nan")}
+            q = max(pts, key=lambda q: q.value)
+            return {"mach": mach, "altitude_km": q.value, "frequency": q.frequency}
+        return compute
+
+    by_mach = [{"mach": model.flight.mach, "altitude_km": fp["value"],
+                "frequency": fp["frequency"]}]
+    by_mach += [ck.part(f"mach_{mach:g}", mach_part(mach)) for mach in args.machs]
+    by_mach.sort(key=lambda r: r["mach"])
+
+    # 3. and 4. damping analyses just above the flutter altitude ---------------------------
+    uset = uncertain_set(model.case)
+    flight = model.flight.with_parameter("altitude", fp["value"] + args.above)
+    lo, hi = uset.bounds(3.0)
+    store_x = np.linspace(lo[0], hi[0], 7)
+
+    def store_part():
+        real_parts = np.full((model.basis.n_modes, store_x.size), np.nan)
+        for j in range(model.basis.n_modes):
+            ctx = context(model, uset, route="2", quantity="damping", flight=flight,
+                          mode=j + 1, resolvent=RESOLVENT["2"])
+            for i, x in enumerate(store_x):
+                value, ok, *_ = ctx.evaluate(np.array([x]))
+                real_parts[j, i] = value if ok else np.nan
+        return {"altitude_km": flight.parameter("altitude"), "store_x": store_x.tolist(),
+                "real_parts": real_parts.tolist()}
+
+    store = ck.part("store_position", store_part)
+    real_parts = np.asarray(store["real_parts"], float)
+
+    def route_part(r):
+        def compute():
+            ctx = context(model, uset, route=r, quantity="damping", flight=flight, mode=mode,
+                          resolvent=RESOLVENT[r])
+            damping = perturbation(model, uset, quantity="damping", route=r, ctx=ctx)
+            mc = monte_carlo(model, uset, args.samples, route=r, quantity="damping",
+                             seed=model.case.analyses.uq.seed, ctx=ctx)
+            iv = interval(model, uset, route=r, k_sigma=3, ctx=ctx)
+            ctxf = context(model, uset, route=r, quantity="flutter", flight=flight,
+                           mode=mode, resolvent=RESOLVENT[r])
+            flutter = perturbation(model, uset, quantity="flutter", route=r, ctx=ctxf)
+            return {"resolvent": RESOLVENT[r] or "route's own", "damping": damping.to_dict(),
+                    "flutter": flutter.to_dict(), "interval": iv.to_dict(),
+                    "mc": {"values": mc.values.tolist(), "converged": mc.converged.tolist(),
+                           "mean": mc.mean, "std": mc.std, "failed": mc.n_failed,
+                           "per_sample_s": mc.per_sample_s}}
+        return compute
+
+    routes = {r: ck.part(f"route_{r}", route_part(r)) for r in ("1", "2")}
+    a, b = (np.asarray(routes[r]["mc"]["values"], float) for r in ("1", "2"))
+    ok = np.asarray(routes["1"]["mc"]["converged"]) & np.asarray(routes["2"]["mc"]["converged"])
+    corr = float(np.corrcoef(a[ok], b[ok])[0, 1]) if ok.sum() > 2 else float("nan")
+    ck.data["route_correlation"] = corr
+    ck.save()
+
+    # -- figures --------------------------------------------------------------------------
     fig, ax = plt.subplots(figsize=(5, 3.5))
-    mach_arr = np.array(by_mach)
-    ax.plot(mach_arr[:, 0], mach_arr[:, 1], "o-")
+    ax.plot([r["mach"] for r in by_mach], [r.get("altitude_km", np.nan) for r in by_mach],
+            "o-")
     ax.set_xlabel("Mach number")
     ax.set_ylabel("flutter altitude [km]")
     ax.grid(True)
-    files.append(out / f"{tag}_mach.png")
     fig.tight_layout()
-    fig.savefig(files[-1], dpi=120)
-    plt.close(fig)
+    save(fig, "mach")
     fig, ax = plt.subplots(figsize=(5, 3.5))
     for j in range(real_parts.shape[0]):
         ax.plot(store_x, real_parts[j], "o-", label=f"mode {j + 1}")
@@ -185,51 +198,50 @@ def main(argv=None):
     ax.set_ylabel("Re lambda [1/s]")
     ax.legend()
     ax.grid(True)
-    files.append(out / f"{tag}_store.png")
     fig.tight_layout()
-    fig.savefig(files[-1], dpi=120)
-    plt.close(fig)
-    fig = plotting.route_correlation(a.values[ok], b.values[ok], "Re lambda [1/s]")
-    files.append(out / f"{tag}_routes.png")
-    fig.savefig(files[-1], dpi=120)
-    plt.close(fig)
+    save(fig, "store")
+    save(plotting.route_correlation(a[ok], b[ok], "Re lambda [1/s]"), "routes")
 
     # -- summary --------------------------------------------------------------------------
     n = uset.names
     lines = [f"# Goland wing with tip store, 3D Euler ({args.level} grid, "
-             f"{model.aero.fv.n_cells} cells)", "",
+             f"{mean['grid']['cells']} cells)", "",
              f"Mach {model.flight.mach}, alpha {model.aero.alpha_deg} deg. Uncertain: "
              f"{', '.join(p.summary() for p in uset.parameters)}.", "",
              "## Flutter altitude (Hopf, mean parameters)", ""]
-    for p in onsets:
-        lines.append(f"- onset of mode {p.mode}: altitude {p.value:.4f} km, "
-                     f"{p.frequency:.3f} rad/s ({p.frequency / 2 / np.pi:.3f} Hz), "
-                     f"U = {p.speed:.1f} m/s, unstable {p.unstable_side}")
+    for p in mean["flutter"]:
+        lines.append(f"- onset of mode {p['mode']}: altitude {p['value']:.4f} km, "
+                     f"{p['frequency']:.3f} rad/s ({p['frequency'] / 2 / np.pi:.3f} Hz), "
+                     f"U = {p['speed']:.1f} m/s, unstable {p['unstable_side']}")
     lines += ["", "## Flutter altitude vs Mach", "", "| Mach | altitude [km] | omega [rad/s] |",
               "|---|---|---|"]
-    lines += [f"| {m:g} | {h:.4f} | {w:.3f} |" for m, h, w in by_mach]
-    for m, msg in record.get("mach_failures", {}).items():
-        lines.append(f"- Mach {m}: failed -- {msg}")
-    lines += ["", f"## Store position at {flight.parameter('altitude'):.3f} km "
-              f"({args.above} km above the flutter altitude)", "",
+    for r in by_mach:
+        if "failure" in r:
+            lines.append(f"| {r['mach']:g} | failed: {r['failure']} | |")
+        else:
+            lines.append(f"| {r['mach']:g} | {r['altitude_km']:.4f} | {r['frequency']:.3f} |")
+    lines += ["", f"## Store position at {store['altitude_km']:.3f} km "
+              f"({args.above} km above the flutter altitude; route 1+2, interface basis)", "",
               "| store x [m] | " + " | ".join(f"Re lam{j + 1}" for j in
                                                range(real_parts.shape[0])) + " |",
               "|---|" + "---|" * real_parts.shape[0]]
     for i, x in enumerate(store_x):
         lines.append(f"| {x:.4f} | " + " | ".join(f"{v:+.4f}" for v in real_parts[:, i]) + " |")
-    lines += ["", f"## Routes (mode {mode}, {args.samples} Monte Carlo samples)", "",
+    lines += ["", f"## Routes (mode {mode}, {args.samples} Monte Carlo samples; route 1+2 on "
+              f"the interface basis)", "",
               "| route | Re lam [1/s] | dRe lam/d" + n[0] + " (normalised) | flutter altitude "
               "[km] | d altitude/d" + n[0] + " (normalised) | MC mean | MC std | interval |",
               "|---|---|---|---|---|---|---|---|"]
     for r, v in routes.items():
         d, f, mc, iv = v["damping"], v["flutter"], v["mc"], v["interval"]
-        lines.append(f"| {LABEL[r]} | {d.value:.5g} | {d.normalised[0]:+.4f} | {f.value:.5g} | "
-                     f"{f.normalised[0]:+.5f} | {mc.mean:.5g} | {mc.std:.4g} | "
-                     f"[{iv.lower:.5g}, {iv.upper:.5g}] |")
+        lines.append(f"| {LABEL[r]} | {d['value']:.5g} | {d['normalised'][0]:+.4f} | "
+                     f"{f['value']:.5g} | {f['normalised'][0]:+.5f} | {mc['mean']:.5g} | "
+                     f"{mc['std']:.4g} | [{iv['lower']:.5g}, {iv['upper']:.5g}] |")
+    timing = ck.data.get("timing_s", {})
     lines += ["", f"Route 1 vs 1+2 correlation of Re lam over the samples: {corr:+.4f}.", "",
               "## Figures", ""] + [f"![{f.stem}]({f.name})" for f in files]
-    lines += ["", f"Run time {timing['total']:.0f} s (mean track + Hopf {timing['mean']:.0f} s, "
-              f"Mach sweep {timing['mach']:.0f} s)."]
+    lines += ["", "Run time per part (s): " + ", ".join(f"{k} {v:.0f}"
+                                                       for k, v in timing.items()) + "."]
     (out / f"{tag}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -35,14 +35,13 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
-import json  # noqa: E402
-import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from casflutter.api import build_model, euler_wing, flutter_case, track_case  # noqa: E402
 from casflutter.case import load_case  # noqa: E402
+from casflutter.io.checkpoint import Checkpoint  # noqa: E402
 from casflutter.stability.equilibrium import equilibrium_model, solve_equilibrium  # noqa: E402
 from casflutter.stability.eigen import initial_guess, solve_eigen  # noqa: E402
 from casflutter.stability.routes import get_route  # noqa: E402
@@ -57,27 +56,6 @@ from casflutter.uq.perturbation import perturbation  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 LABEL = {"1": "route 1", "2": "route 1+2", "3": "route 1+2+3"}
 ROUTES = ("1", "2", "3")
-
-
-class Checkpoint:
-    """The study's JSON record, written after every part (a re-run skips finished parts)."""
-
-    def __init__(self, path: Path, header: dict):
-        self.path = path
-        self.data = json.loads(path.read_text()) if path.exists() else {}
-        if self.data.get("header") != header:
-            self.data = {"header": header}
-
-    def save(self):
-        self.path.write_text(json.dumps(self.data, indent=1, default=float))
-
-    def part(self, name, compute):
-        if name not in self.data:
-            t0 = time.perf_counter()
-            self.data[name] = compute()
-            self.data.setdefault("timing_s", {})[name] = time.perf_counter() - t0
-            self.save()
-        return self.data[name]
 
 
 def single(uset: UncertainSet, name: str) -> UncertainSet:
@@ -199,7 +177,7 @@ def main(argv=None):
         r3 = get_route("3", model)
         mean = r3.mean_state(model, flight, mode=j0)
         fp = r3.flutter(mean, parameter="altitude", value=onset["altitude_km"],
-                        sensitivities=True)
+                        sensitivities=True, names=uset.names)
         return {"altitude_km": fp.value, "success": fp.success, "message": fp.message,
                 "frequency": fp.frequency, "iterations": fp.iterations,
                 "sensitivities_km": {k: v[0] for k, v in fp.sensitivities.items()

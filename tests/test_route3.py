@@ -116,6 +116,21 @@ def test_first_order_route3_matches_the_exact_route(model, mean3):
     assert abs(static - static_fd) <= 1e-4 * abs(static)
 
 
+def test_first_order_route3_for_named_parameters_only(model, mean3):
+    """names=: the equilibrium's share only where asked (two linearisations each), the
+    same numbers there, NaN elsewhere; an unknown name is refused."""
+    r3 = ROUTES["3"]
+    full, info_full = r3.sensitivity(mean3)
+    part, info = r3.sensitivity(mean3, names=["r2"])
+    k = model.structure.index("r2")
+    assert part.d_real[k] == full.d_real[k] and part.d_imag[k] == full.d_imag[k]
+    others = [i for i in range(len(mean3.theta)) if i != k]
+    assert np.all(np.isnan(part.d_real[others]))
+    assert info["linearisations"] == 2 < info_full["linearisations"]
+    with pytest.raises(ValueError, match="unknown structure parameter"):
+        r3.sensitivity(mean3, names=["nope"])
+
+
 def test_route3_mean_differs_from_route2_at_incidence(model, mean3):
     mean2 = get_route("2", model).mean_state(model, model.flight, mode=1)
     l2, l3 = mean2.eigenvalue_physical, mean3.eigenvalue_physical

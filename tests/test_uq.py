@@ -17,6 +17,7 @@ from casflutter.stability.routes import RouteNotAvailableError, get_route, inter
 from casflutter.uq.adapt import uncertain_set
 from casflutter.uq.interval import interval
 from casflutter.uq.montecarlo import monte_carlo
+from casflutter.uq.parallel import local_cluster
 from casflutter.uq.parameters import Normal, UncertainSet
 from casflutter.uq.perturbation import context, perturbation
 from casflutter.uq.sampling import sample
@@ -210,6 +211,35 @@ def test_interval_ipopt_vs_vertices_and_random_points(model, flight):
     assert abs(iv.linearised.minimum - iv.lower) < 0.05 * (iv.upper - iv.lower)
 
 
+def test_interface_basis_residual_serves_interval_and_flutter(model, flight):
+    """A series context's CasADi residual is route 1+2 on the interface basis: the IPOPT
+    interval, the Hopf point and their sensitivities on it agree with the exact route 1+2
+    within the series error, not route 1's difference."""
+    us = uncertain_set(model.case)
+    exact = context(model, us, route="2", flight=flight)
+    basis = context(model, us, route="2", flight=flight, resolvent="series")
+    assert basis.residual() is not exact.residual()
+    assert basis.residual() is basis.route.residual(basis.mean, "series")      # cached
+    iv_exact = interval(model, us, route="2", k_sigma=3, ctx=exact)
+    iv_basis = interval(model, us, route="2", k_sigma=3, ctx=basis)
+    iv_route1 = interval(model, us, route="1", flight=flight, k_sigma=3)
+    assert iv_basis.success
+    width = iv_exact.upper - iv_exact.lower
+    error = max(abs(iv_basis.lower - iv_exact.lower), abs(iv_basis.upper - iv_exact.upper))
+    assert error <= 1e-8 * width
+    assert max(abs(iv_route1.lower - iv_exact.lower),
+               abs(iv_route1.upper - iv_exact.upper)) > 100 * error
+    f_exact = perturbation(model, us, quantity="flutter", route="2",
+                           ctx=context(model, us, route="2", quantity="flutter", flight=flight))
+    f_basis = perturbation(model, us, quantity="flutter", route="2", ctx=context(
+        model, us, route="2", quantity="flutter", flight=flight, resolvent="series"))
+    assert f_basis.value == pytest.approx(f_exact.value, rel=1e-7)
+    assert f_basis.gradient == pytest.approx(f_exact.gradient, rel=1e-5)
+    assert "interface-basis" in f_basis.message
+    with pytest.raises(ValueError, match="resolvent"):
+        exact.route.residual(exact.mean, "taylor")
+
+
 def test_perturbation_of_a_flutter_altitude():
     # an altitude flutter parameter (km) is read from the flight condition, not a field
     # of it; the first-order d h_F / d GJ against finite differences of re-solved points
@@ -250,11 +280,15 @@ def test_monte_carlo_on_a_dask_local_cluster_equals_the_serial_run(model, flight
         if done == 3:
             raise KeyboardInterrupt
 
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+    with local_cluster(2) as cluster, distributed.Client(cluster) as client:
         pids = set(client.run(os.getpid).values())
         assert len(pids) == 2 and os.getpid() not in pids
+        # single-threaded BLAS, and not distributed's malloc trim threshold (it slowed
+        # numpy-heavy samples 1.5-1.9x, casflutter.uq.parallel)
+        env = client.run(lambda: {k: os.environ.get(k) for k in (
+            "MALLOC_TRIM_THRESHOLD_", "OPENBLAS_NUM_THREADS")})
+        assert all(e == {"MALLOC_TRIM_THRESHOLD_": None, "OPENBLAS_NUM_THREADS": "1"}
+                   for e in env.values()), env
         with pytest.raises(KeyboardInterrupt):   # killed after 3 samples
             monte_carlo(model, us, 6, seed=3, route="1", flight=flight, scheduler=client,
                         builder=build_model, path=path, progress=stop_after_3)

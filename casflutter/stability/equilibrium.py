@@ -421,14 +421,42 @@ def _left_right(system, blocks, lam, p):
     return y, np.vdot(y, (dS_lam - np.eye(n)) @ p)
 
 
-def route3_sensitivity(mean, *, step: float = 1e-5):
+def _static_part(system, basis, flight, aero, eq, lam, p, y, denom, step, names):
+    """The equilibrium's share of the convective d lam/d theta_k, ``-y^H dS_k p / (y^H (S' -
+    I) p)``, for the structure parameters in ``names`` (None: all) that move it; NaN for
+    the others asked not to be computed. Returns (share (n_theta,), linearisations)."""
+    all_names = list(eq.names)
+    wanted = set(all_names if names is None else names)
+    unknown = wanted - set(all_names)
+    if unknown:
+        raise ValueError(f"unknown structure parameter(s) {sorted(unknown)}; "
+                         f"known: {all_names}")
+    share = np.zeros(len(all_names), complex)
+    n_lin = 0
+    for k, name in enumerate(all_names):
+        if name not in wanted:
+            share[k] = np.nan       # two re-linearisations (LUs) per parameter: skipped
+            continue
+        du = eq.d_u_dtheta[:, k]
+        if not np.any(du):
+            continue
+        dS = _schur_along(system, basis, flight, aero, eq, lam, eq.d_w_dtheta[:, k], du,
+                          step)
+        share[k] = -np.vdot(y, dS @ p) / denom
+        n_lin += 2
+    return share, n_lin
+
+
+def route3_sensitivity(mean, *, step: float = 1e-5, names=None):
     """First-order route 1+2+3: d lam/d theta (physical, 1/s) at the mean.
 
     The route-2 IFT derivative at the frozen equilibrium plus, for each parameter that
     moves the equilibrium (dK/dtheta u != 0), ``-y^H dS p / (y^H (S' - I) p)`` with dS the
     central difference of the Schur matrix along the IFT tangent (dw, dx)/dtheta scaled
-    to ``step`` (module docstring). Returns (EigenSensitivity, info) with ``info`` the
-    static part per parameter (convective d lam) and the number of linearisations.
+    to ``step`` (module docstring). ``names``: only these parameters' static parts (each
+    costs two re-linearisations and their factorisations); the others' derivatives are
+    NaN. Returns (EigenSensitivity, info) with ``info`` the static part per parameter
+    (physical d lam) and the number of linearisations.
     """
     eqm = mean.model
     eq = eqm.equilibrium
@@ -440,18 +468,9 @@ def route3_sensitivity(mean, *, step: float = 1e-5):
     system = eqm.system
     blocks = system.blocks(mean.basis.omega, mean.basis.phi, mean.basis.damping, flight)
     y, denom = _left_right(system, blocks, lam, p)
-    static = np.zeros(len(mean.theta), complex)
-    n_lin = 0
-    for k in range(len(mean.theta)):
-        du = eq.d_u_dtheta[:, k]
-        if not np.any(du):
-            continue
-        dS = _schur_along(system, mean.basis, flight, aero, eq, lam,
-                          eq.d_w_dtheta[:, k], du, step)
-        static[k] = -np.vdot(y, dS @ p) / denom
-        n_lin += 2
-    scale = flight.speed / system.ref_length
-    d = static * scale
+    static, n_lin = _static_part(system, mean.basis, flight, aero, eq, lam, p, y, denom,
+                                 step, names)
+    d = static * (flight.speed / system.ref_length)
     sens = EigenSensitivity(eigenvalue=route2.eigenvalue, names=route2.names,
                             d_real=route2.d_real + d.real, d_imag=route2.d_imag + d.imag)
     return sens, {"static_real": d.real, "static_imag": d.imag, "route2_real": route2.d_real,
@@ -560,7 +579,7 @@ def _eigen_about_equilibrium(mean, theta, basis, fl, eq, lam, p):
 
 def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, start=None,
                    tol: float = 1e-11, maxiter: int = 20, sensitivities: bool = True,
-                   step: float = 1e-5, on_failure: str = "return") -> Route3Flutter:
+                   step: float = 1e-5, names=None, on_failure: str = "return") -> Route3Flutter:
     """Route 1+2+3 flutter value of the followed mode at fixed Mach.
 
     Re lam_conv(mu) = 0, where lam is the exact eigenvalue about the equilibrium at the
@@ -573,7 +592,8 @@ def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, st
     order). A value outside the flight envelope ends the iteration unconverged. ``start`` a
     previous Route3Flutter (warm start: value, eigenpair, equilibrium), else the mean
     solution and flight. With ``sensitivities``, dmu_F/dtheta_k = -Re(dlam/dtheta_k) /
-    (dRe lam/dmu), dlam/dtheta_k by the first-order route 3 at the flutter point.
+    (dRe lam/dmu), dlam/dtheta_k by the first-order route 3 at the flutter point, for the
+    structure parameters in ``names`` (default all; the others NaN).
     """
     from casflutter.stability.residual import SchurResidual
 
@@ -630,12 +650,8 @@ def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, st
         res = SchurResidual(system, eqm.structure, basis, route="2")
         s2 = eigen_sensitivity(res, fl, sol, theta=theta)
         d = (s2.d_real + 1j * s2.d_imag) * L / U          # convective d lam/d theta
-        for k in range(len(theta)):
-            du = eq.d_u_dtheta[:, k]
-            if np.any(du):
-                dS = _schur_along(system, basis, fl, eqm.aero, eq, lam,
-                                  eq.d_w_dtheta[:, k], du, step)
-                d[k] += -np.vdot(y, dS @ p) / denom
+        d += _static_part(system, basis, fl, eqm.aero, eq, lam, p, y, denom, step,
+                          names)[0]
         grad = -d.real / dg
     res = Route3Flutter(success=ok, message=message, value=float(mu),
                         frequency=float(lam.imag * U / L), eigenvalue=complex(lam),

@@ -117,15 +117,26 @@ class Route:
         self.check(model)
         return mean_state(model, flight, **kwargs)
 
-    def residual(self, mean: MeanState) -> SchurResidual:
-        """The CasADi residual of this route (cached on ``mean``)."""
+    def residual(self, mean: MeanState, resolvent: str | None = None) -> SchurResidual:
+        """The CasADi residual of this route (cached on ``mean``).
+
+        ``resolvent`` as in :meth:`eigen`: "series" gives route 1+2 on the interface basis
+        (the mean's series, no factorisation per evaluation: what an IPOPT interval or a
+        Hopf solve per sample then costs), default the route's own.
+        """
         self.check(mean.model)
-        if self.name not in mean._residuals:
-            series = mean.series if self.resolvent == "series" else None
-            mean._residuals[self.name] = SchurResidual(
-                mean.model.system, mean.model.structure, mean.basis,
-                route=self.residual_route, series=series)
-        return mean._residuals[self.name]
+        self.check_resolvent(resolvent)
+        kind = resolvent or self.resolvent
+        key = (self.name, kind)
+        if key not in mean._residuals:
+            route = self.residual_route
+            if kind != self.resolvent:
+                route = {("1", "exact"): "exact-mean",
+                         ("2", "series"): "series-varying"}[(route, kind)]
+            mean._residuals[key] = SchurResidual(
+                mean.model.system, mean.model.structure, mean.basis, route=route,
+                series=mean.series if kind == "series" else None)
+        return mean._residuals[key]
 
     def blocks(self, mean: MeanState, theta=None, *, basis=None, flight=None):
         """Structural-row blocks of this route at theta (modes by eigh unless given)."""
@@ -231,26 +242,29 @@ class _Route3(Route):
         self.check_resolvent(resolvent)
         return route3_eigen(mean, theta, tol=tol, maxiter=maxiter, on_failure=on_failure)
 
-    def residual(self, mean: MeanState) -> SchurResidual:
+    def residual(self, mean: MeanState, resolvent: str | None = None) -> SchurResidual:
         raise RouteNotAvailableError(
             "route 1+2+3 has no CasADi residual (the equilibrium re-solve is not in the "
             "expression): use Route.eigen (exact) or Route.sensitivity (first order)")
 
     def flutter(self, mean: MeanState, theta=None, *, parameter: str = "speed", value=None,
-                start=None, sensitivities: bool = True, on_failure: str = "return"):
+                start=None, sensitivities: bool = True, names=None,
+                on_failure: str = "return"):
         """Route 1+2+3 flutter value of ``parameter`` (speed at fixed density, altitude at
         fixed Mach, ...) from ``value`` (default the mean flight's), and first-order
-        dmu_F/dtheta."""
+        dmu_F/dtheta (for the structure parameters in ``names``, default all)."""
         from casflutter.stability.equilibrium import route3_flutter
 
         return route3_flutter(mean, theta, parameter=parameter, value=value, start=start,
-                              sensitivities=sensitivities, on_failure=on_failure)
+                              sensitivities=sensitivities, names=names,
+                              on_failure=on_failure)
 
-    def sensitivity(self, mean: MeanState):
-        """First-order d lam/d theta (EigenSensitivity, physical) and diagnostics."""
+    def sensitivity(self, mean: MeanState, names=None):
+        """First-order d lam/d theta (EigenSensitivity, physical) and diagnostics; the
+        equilibrium's share only for the structure parameters in ``names`` (default all)."""
         from casflutter.stability.equilibrium import route3_sensitivity
 
-        return route3_sensitivity(mean)
+        return route3_sensitivity(mean, names=names)
 
 
 ROUTES = {

@@ -24,6 +24,14 @@ or a threaded BLAS is unsafe, and a forked BLAS keeps the parent's thread count.
 Dask workers get the same variables from distributed's ``nanny.pre-spawn-environ``
 default (and, for ``scheduler="local"``, from the cluster's ``env``).
 
+Memory: that same default also sets ``MALLOC_TRIM_THRESHOLD_=65536`` in every worker, and
+an explicit trim threshold turns off glibc's dynamic mmap threshold, so every numpy array
+above 128 KB is mapped and unmapped afresh with its page faults: our samples then ran
+1.5-1.9x slower in a Dask worker than in process (a numpy/SuperLU task: 1.22 s in process,
+1.95 s with the variable set, 1.85-2.1 s thread time in a 1-worker LocalCluster, 1.2-1.4 s
+without it). :func:`local_cluster` starts its workers without it; a remote cluster's
+workers should be started the same way (unset in ``distributed.nanny.pre-spawn-environ``).
+
 Dask: a task costs ~10 ms of scheduling and transfer, more than a strip-theory sample, so
 after the first samples are timed, samples go out in chunks of about `DASK_TASK_SECONDS`
 (results are still delivered, and so stored, as each chunk returns).
@@ -246,9 +254,26 @@ def _run_processes(task_factory, items, deliver, workers, mp_context="spawn"):
         pool.shutdown(wait=True)
 
 
+def local_cluster(workers: int):
+    """A Dask LocalCluster of ``workers`` single-threaded worker processes, started without
+    distributed's ``MALLOC_TRIM_THRESHOLD_`` (module docstring: it slowed our samples
+    1.5-1.9x). The caller closes it."""
+    import dask
+    from dask.distributed import LocalCluster
+
+    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ",
+                                                 {}).items()
+               if k != "MALLOC_TRIM_THRESHOLD_"}
+    # the nannies read this when they are created, here in the caller's process
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        return LocalCluster(n_workers=max(workers, 1), threads_per_worker=1,
+                            processes=True, env=dict(SINGLE_THREAD_ENV),
+                            dashboard_address=None)
+
+
 def _dask_client(scheduler, workers):
     try:
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client
     except ImportError:
         raise ImportError("scheduler= needs Dask distributed, which is not installed; "
                           "install casflutter[distributed] (pip install 'dask[distributed]') "
@@ -256,9 +281,7 @@ def _dask_client(scheduler, workers):
     if hasattr(scheduler, "submit"):  # an existing Client: the caller owns it
         return scheduler, contextlib.nullcontext()
     if scheduler == "local":
-        cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1,
-                               processes=True, env=dict(SINGLE_THREAD_ENV),
-                               dashboard_address=None)
+        cluster = local_cluster(workers)
         client = Client(cluster)
         stack = contextlib.ExitStack()
         stack.callback(cluster.close)

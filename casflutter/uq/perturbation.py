@@ -63,7 +63,7 @@ class UQContext:
     resolvent: str | None = None
 
     def residual(self):
-        return self.route.residual(self.mean)
+        return self.route.residual(self.mean, self.resolvent)
 
     def evaluate(self, theta, *, tol: float = 1e-12):
         """(value, converged, residual, message, frequency rad/s) at set vector theta."""
@@ -105,7 +105,8 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
                     smap=smap, parameter=flutter_parameter(model), resolvent=resolvent)
     if quantity == "flutter" and r.name == "3":
         # the equilibrium re-solved at each step (Newton on the speed, secant otherwise)
-        ctx.flutter = r.flutter(mean, parameter=ctx.parameter, on_failure="raise")
+        ctx.flutter = r.flutter(mean, parameter=ctx.parameter, names=smap.names,
+                                on_failure="raise")
     elif quantity == "flutter":
         fl = mean.flight
         mu0 = fl.parameter(ctx.parameter)       # altitude in km, as the Hopf unknown
@@ -183,7 +184,8 @@ def perturbation(model, uset, *, quantity: str = "damping", route="2", flight=No
     theta0 = uset.mean
     if quantity == "damping":
         if ctx.route.name == "3":
-            sens, _ = ctx.route.sensitivity(mean)     # first order about the equilibrium
+            # first order about the equilibrium, its share for the uncertain parameters
+            sens, _ = ctx.route.sensitivity(mean, names=ctx.smap.names)
         else:
             sens = eigen_sensitivity(ctx.residual(), mean.flight, mean.solution,
                                      theta=ctx.smap.base)
@@ -202,7 +204,10 @@ def perturbation(model, uset, *, quantity: str = "damping", route="2", flight=No
         m1, s1 = mom.mean, mom.std
     else:
         m1, s1 = value, math.nan
-    return PerturbationResult(success=True, message="exact sensitivities (IFT)",
+    message = "exact sensitivities (IFT)"
+    if ctx.resolvent == "series":
+        message += " of the interface-basis residual (route 1+2 by the mean's series)"
+    return PerturbationResult(success=True, message=message,
                               quantity=quantity, route=ctx.route.name, mode=mean.mode + 1,
                               names=uset.names, theta0=theta0, value=value, frequency=freq,
                               gradient=grad, normalised=normalised, mean=m1, std=s1,
