@@ -17,8 +17,10 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import ctypes
+import itertools
 import os
 import threading
+import weakref
 
 import numpy as np
 import scipy.sparse as sp
@@ -28,7 +30,17 @@ from casflutter.errors import ConvergenceError
 from casflutter.krylov import KrylovCounter
 
 __all__ = ["ShiftedSolver", "SolveCounter", "BACKENDS", "available_backends", "factorize",
-           "has_pardiso", "limit_blas_threads", "pardiso_analysis"]
+           "has_pardiso", "limit_blas_threads", "pardiso_analysis", "cached_bytes_total"]
+
+#: share of the machine's memory that the cached factorisations, shifted matrices and
+#: preconditioners of every live ShiftedSolver may hold together (each solver also has its
+#: own ``cache_gb``): a script that builds one model per altitude or sample would otherwise
+#: keep each model's factors until it drops the model (a complex LU of the tiny 3D Euler
+#: operator is ~1 GB)
+PROCESS_CACHE_FRACTION = 0.5
+
+_SOLVERS: weakref.WeakSet = weakref.WeakSet()
+_RECENCY = itertools.count()         # use stamps shared by all solvers (LRU across them)
 
 _SET_THREADS = ("openblas_set_num_threads", "scipy_openblas_set_num_threads64_",
                 "scipy_openblas_set_num_threads", "openblas_set_num_threads64_",
@@ -347,7 +359,32 @@ def factorize(matrix, backend: str = "auto"):
     return cls(matrix)
 
 
-@dataclass
+def cached_bytes_total() -> int:
+    """Bytes cached by every live :class:`ShiftedSolver` of the process."""
+    return sum(solver.cached_bytes for solver in list(_SOLVERS))
+
+
+def _enforce_process_budget(newest: ShiftedSolver, newest_key) -> None:
+    """Drop the least recently used factorisations and preconditioners of any live solver
+    while all of them together hold more than PROCESS_CACHE_FRACTION of the memory (never
+    the entry just made: the caller is about to use it)."""
+    budget = PROCESS_CACHE_FRACTION * _physical_memory_gb() * 1e9
+    solvers = list(_SOLVERS)
+    total = sum(s.cached_bytes for s in solvers)
+    while total > budget:
+        entries = [(stamp, s, k) for s in solvers for k, stamp in s._used.items()
+                   if not (s is newest and k == newest_key)]
+        if not entries:
+            return
+        _, solver, (kind, shift) = min(entries, key=lambda e: e[0])
+        before = solver.cached_bytes
+        (solver._cache if kind == "f" else solver._pcache).pop(shift, None)
+        solver._used.pop((kind, shift))
+        solver.evictions += 1
+        total -= before - solver.cached_bytes
+
+
+@dataclass(eq=False)          # identity: solvers are kept in a WeakSet
 class ShiftedSolver:
     """Solves ``(A - sigma V) x = b`` for complex shifts ``sigma``; LU cached per shift.
 
@@ -365,7 +402,9 @@ class ShiftedSolver:
         Memory the kept factorisations may hold together (GB); the least recently used
         are dropped beyond it, the newest always kept. Default: a quarter of the
         machine's memory (a complex LU of the tiny 3D Euler operator is ~1 GB, so eight
-        of them were 8-10 GB).
+        of them were 8-10 GB). All live solvers together keep at most
+        :data:`PROCESS_CACHE_FRACTION` of it (least recently used dropped first, in any
+        solver; counted in ``evictions``).
     check_rtol : float
         Backward-error bound every solve is checked against.
     preconditioner : sparse (n, n), optional
@@ -399,6 +438,9 @@ class ShiftedSolver:
         n = self.matrix.shape[0]
         self.mass = sp.identity(n, format="csc") if self.mass is None else sp.csc_matrix(self.mass)
         self._cache: OrderedDict = OrderedDict()
+        self._used: dict = {}                            # ("f"|"p", shift) -> use stamp
+        self.evictions = 0                               # dropped for the process budget
+        _SOLVERS.add(self)
         if self.cache_gb is None:
             self.cache_gb = 0.25 * _physical_memory_gb()
         self._pcache: OrderedDict = OrderedDict()      # preconditioners by their shift
@@ -426,6 +468,7 @@ class ShiftedSolver:
             near = min(self._pcache, key=lambda s: abs(s - sigma))
             if abs(near - sigma) <= self.krylov["reuse"]:
                 self._pcache.move_to_end(near)
+                self._used[("p", near)] = next(_RECENCY)
                 return self._pcache[near]
         # lu1/lu1s factor the approximate operator (a complete LU of the exact one would be
         # the direct solve); ilu0 and spilu are incomplete factorisations of the exact one
@@ -437,9 +480,11 @@ class ShiftedSolver:
         prec = build_preconditioner(self.krylov["precond"], approx)
         self.counter.preconditioner_builds += 1
         self._pcache[sigma] = prec
+        self._used[("p", sigma)] = next(_RECENCY)
         while len(self._pcache) > 1 and (len(self._pcache) > self.cache_size
                                          or self.cached_bytes > self.cache_gb * 1e9):
-            self._pcache.popitem(last=False)
+            self._used.pop(("p", self._pcache.popitem(last=False)[0]), None)
+        _enforce_process_budget(self, ("p", sigma))
         return prec
 
     @property
@@ -458,6 +503,7 @@ class ShiftedSolver:
         key = complex(sigma)
         if key in self._cache:
             self._cache.move_to_end(key)
+            self._used[("f", key)] = next(_RECENCY)
             return self._cache[key]
         a = self.shifted(key)
         if self.backend == "krylov":
@@ -471,10 +517,12 @@ class ShiftedSolver:
             entry = [factorize(a, self.backend), a, spla.norm(a)]
             self.counter.factorizations += 1
         self._cache[key] = entry
+        self._used[("f", key)] = next(_RECENCY)
         budget = self.cache_gb * 1e9
         while len(self._cache) > 1 and (len(self._cache) > self.cache_size
                                         or self.cached_bytes > budget):
-            self._cache.popitem(last=False)
+            self._used.pop(("f", self._cache.popitem(last=False)[0]), None)
+        _enforce_process_budget(self, ("f", key))
         return entry
 
     def clear(self) -> None:
@@ -482,6 +530,7 @@ class ShiftedSolver:
         budget is per solver: a script that moves on to another system frees this one's)."""
         self._cache.clear()
         self._pcache.clear()
+        self._used.clear()
 
     @property
     def cached_bytes(self) -> int:

@@ -142,3 +142,40 @@ def test_clear_releases_the_cached_factorisations():
     assert solver.cached_bytes == 0
     np.testing.assert_allclose(solver.solve(0.3j, b), x, rtol=1e-12)
     assert solver.counter.factorizations == 2          # factored again after clear()
+
+
+def test_live_solvers_share_one_process_budget(monkeypatch):
+    """Beyond PROCESS_CACHE_FRACTION of the memory, the least recently used factorisation
+    of *any* live solver goes (here the other model's), never the one just made; the
+    solves stay right, the dropped one is factored again when it is needed."""
+    import casflutter.linalg as linalg
+
+    n = 2000
+    rng = np.random.default_rng(1)
+    A = (sp.random(n, n, density=2e-3, random_state=rng) + 4 * sp.identity(n)).tocsc()
+    b = np.ones(n)
+    probe = ShiftedSolver(A, backend="superlu")
+    probe.solve(0.1j, b)
+    one = probe.cached_bytes
+    del probe
+    # room for 2.5 factorisations in the whole process (the other tests' solvers are
+    # garbage by now; anything left alive counts against the budget too)
+    import gc
+
+    gc.collect()
+    room = 2.5 * one + linalg.cached_bytes_total()
+    monkeypatch.setattr(linalg, "_physical_memory_gb",
+                        lambda: room / linalg.PROCESS_CACHE_FRACTION / 1e9)
+    # (their own budgets roomy: the process one is under test)
+    first, second = (ShiftedSolver(A, backend="superlu", cache_gb=10.0) for _ in range(2))
+    x1 = first.solve(0.1j, b)
+    first.solve(0.2j, b)
+    first.solve(0.1j, b)                      # 0.1j used more recently than 0.2j
+    second.solve(0.3j, b)                     # a third factorisation: 0.2j of `first` goes
+    assert list(first._cache) == [0.1j] and list(second._cache) == [0.3j]
+    assert first.evictions == 1 and second.evictions == 0
+    assert linalg.cached_bytes_total() <= room
+    np.testing.assert_allclose(first.solve(0.1j, b), x1, rtol=1e-12)
+    assert first.counter.factorizations == 2  # 0.1j kept: no new factorisation
+    first.solve(0.2j, b)                      # dropped: factored again
+    assert first.counter.factorizations == 3
