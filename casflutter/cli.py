@@ -17,6 +17,7 @@ import os
 import re
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -411,6 +412,9 @@ def cmd_uq(args):
         raise CaseError(f"--hdf5: applies to --method montecarlo only (method is {method!r})")
     if args.degree is not None and method != "pce":
         raise CaseError(f"--degree: applies to --method pce only (method is {method!r})")
+    if (args.at is None) != (args.mode is None):
+        raise CaseError("--at and --mode: give both (the flight value to analyse at and the "
+                        "structural mode to follow) or neither (the track finds the onset)")
     if not case.uncertain:
         raise CaseError(f"{case.source_path}: uncertain: the case declares no uncertain "
                         "parameters")
@@ -483,21 +487,36 @@ def _uq_run(args, case, method, route_arg, client):
     model = build_model(case)
     uset = uncertain_set(model.case)
     out = _output_dir(model, args.out)
-    tracked = track_case(model)
-    onsets = [c for c in tracked.crossings if c.kind == "onset"]
-    if not onsets:
-        why = ("" if tracked.success else
-               f" (tracking failed: {tracked.message}; the onset may lie beyond it)")
-        print(f"casflutter: solver failed: no flutter onset within the converged sweep: "
-              f"nothing to propagate{why}", file=sys.stderr)
-        return 1
-    onset = onsets[0]
-    # damping is evaluated just beyond the mean flutter point, on its unstable side,
-    # where it is the margin
-    evaluated_at = onset.on_unstable_side(0.02)
-    flight = model.flight.with_parameter(tracked.parameter, evaluated_at)
-    print(f"mean flutter onset: mode {onset.mode} at {tracked.parameter} = {onset.value:.6g}; "
-          f"damping evaluated at {tracked.parameter} = {evaluated_at:.6g}")
+    if args.at is not None:
+        # the analysis point given: no track (on 3D Euler the track is most of the cost)
+        parameter = model.case.flight.sweep.parameter
+        if not 1 <= args.mode <= model.basis.n_modes:
+            raise CaseError(f"--mode: {args.mode} is not a mode of the model "
+                            f"(1..{model.basis.n_modes})")
+        try:
+            flight = model.flight.with_parameter(parameter, args.at)
+        except ValueError as exc:
+            raise CaseError(f"--at: {parameter} = {args.at:g}: {exc}") from None
+        onset = SimpleNamespace(mode=args.mode)
+        print(f"damping of mode {args.mode} evaluated at {parameter} = {args.at:.6g} "
+              f"(given; no track)")
+    else:
+        tracked = track_case(model)
+        onsets = [c for c in tracked.crossings if c.kind == "onset"]
+        if not onsets:
+            why = ("" if tracked.success else
+                   f" (tracking failed: {tracked.message}; the onset may lie beyond it)")
+            print(f"casflutter: solver failed: no flutter onset within the converged sweep: "
+                  f"nothing to propagate{why}", file=sys.stderr)
+            return 1
+        onset = onsets[0]
+        # damping is evaluated just beyond the mean flutter point, on its unstable side,
+        # where it is the margin
+        evaluated_at = onset.on_unstable_side(0.02)
+        flight = model.flight.with_parameter(tracked.parameter, evaluated_at)
+        print(f"mean flutter onset: mode {onset.mode} at {tracked.parameter} = "
+              f"{onset.value:.6g}; damping evaluated at {tracked.parameter} = "
+              f"{evaluated_at:.6g}")
     from casflutter.stability.routes import RouteNotAvailableError, get_route
 
     routes = ["1", "2", "3"] if route_arg == "all" else [route_arg]
@@ -776,6 +795,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "cluster of processes) or a scheduler address tcp://HOST:PORT")
     p.add_argument("--hdf5", action="store_true",
                    help="montecarlo: also write montecarlo_route<r>.h5 (h5py)")
+    p.add_argument("--at", type=float, metavar="VALUE",
+                   help="analyse at this value of the sweep parameter (with --mode) instead "
+                        "of just beyond the tracked onset: no track")
+    p.add_argument("--mode", type=_integer(1, 1000),
+                   help="with --at: the structural mode followed (1-based)")
     p.add_argument("--out")
     p.set_defaults(func=cmd_uq)
     return parser
