@@ -326,8 +326,10 @@ def _worker_cpu(client) -> float:
     return float(sum(u.ru_utime + u.ru_stime for u in usage.values()))
 
 
-def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dict:
-    """(c): one workload serial, on ``workers`` processes and on a Dask LocalCluster."""
+def parallel_part(work: dict, workers: int, seed: int, dask: bool = True,
+                  runs=("processes", "dask", "dask_warm")) -> dict:
+    """(c): one workload serial (the baseline, always), and of ``runs`` on ``workers``
+    processes and on a Dask LocalCluster (cold, then warm)."""
     t0 = time.perf_counter()
     model = build_model(work["case"])
     build = time.perf_counter() - t0
@@ -338,7 +340,7 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
     n = work["n"]
     load0 = _load()
     probe = [capacity(workers)]
-    runs = {}
+    results = {}
 
     def timed(label, client=None, **extra):
         """One run: wall time and CPU seconds of this process, its reaped children
@@ -358,7 +360,7 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
         cpu = (_cpu(resource.RUSAGE_SELF) - c0[0], _cpu(resource.RUSAGE_CHILDREN) - c0[1],
                _worker_cpu(client) - w0)
         steal = _steal_fraction(h0, _host_ticks())
-        runs[label] = {"wall": wall, "n_converged": r.n_converged,
+        results[label] = {"wall": wall, "n_converged": r.n_converged,
                        "workers": 1 if label == "serial" else workers,
                        "cpu": sum(cpu), "cpu_caller": cpu[0], "cpu_workers": cpu[1] + cpu[2],
                        "probe_t_1": t1, "cpu_in_probe_loops": sum(cpu) / t1,
@@ -369,9 +371,11 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
         return r
 
     serial = timed("serial")
-    procs = timed("processes", workers=workers, builder=build_model)
-    same = {"processes": bool(np.array_equal(serial.values, procs.values, equal_nan=True))}
-    if dask:
+    same = {}
+    if "processes" in runs:
+        procs = timed("processes", workers=workers, builder=build_model)
+        same["processes"] = bool(np.array_equal(serial.values, procs.values, equal_nan=True))
+    if dask and {"dask", "dask_warm"} & set(runs):
         from dask.distributed import Client
 
         t = time.perf_counter()
@@ -380,18 +384,21 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
         start = time.perf_counter() - t
         try:
             cold = timed("dask", client=client, builder=build_model)
-            warm = timed("dask_warm", client=client, builder=build_model)
+            warm = (timed("dask_warm", client=client, builder=build_model)
+                    if "dask_warm" in runs else None)
         finally:
             client.close()
             cluster.close()
-        runs["dask"]["cluster_start"] = start
-        runs["dask"]["wall_with_cluster_start"] = runs["dask"]["wall"] + start
+        results["dask"]["cluster_start"] = start
+        results["dask"]["wall_with_cluster_start"] = results["dask"]["wall"] + start
         same["dask"] = bool(np.array_equal(serial.values, cold.values, equal_nan=True))
-        same["dask_warm"] = bool(np.array_equal(serial.values, warm.values, equal_nan=True))
+        if warm is not None:
+            same["dask_warm"] = bool(np.array_equal(serial.values, warm.values,
+                                                    equal_nan=True))
     probe.append(capacity(workers))
     cores = float(np.mean([c["cores"] for c in probe]))
-    t_serial = runs["serial"]["wall"]
-    for label, r in runs.items():
+    t_serial = results["serial"]["wall"]
+    for label, r in results.items():
         if label != "serial":
             r["speedup"] = t_serial / r["wall"]
             r["efficiency"] = t_serial / (workers * r["wall"])
@@ -399,20 +406,20 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True) -> dic
             r["efficiency_vs_free_cores"] = t_serial / (min(cores, workers) * r["wall"])
             # CPU seconds of the serial run over those of this one: 1 = no work added
             # by going parallel; bounds the efficiency reachable on idle cores
-            r["cpu_ratio"] = runs["serial"]["cpu"] / r["cpu"]
+            r["cpu_ratio"] = results["serial"]["cpu"] / r["cpu"]
             # the same in probe loops: the work added, with the host's speed changes
             # between the runs taken out
-            r["work_ratio"] = (runs["serial"]["cpu_in_probe_loops"]
+            r["work_ratio"] = (results["serial"]["cpu_in_probe_loops"]
                                / r["cpu_in_probe_loops"])
-    if "dask" in runs:
-        runs["dask"]["efficiency_with_cluster_start"] = (
-            t_serial / (workers * runs["dask"]["wall_with_cluster_start"]))
+    if "dask" in results:
+        results["dask"]["efficiency_with_cluster_start"] = (
+            t_serial / (workers * results["dask"]["wall_with_cluster_start"]))
     return {"workload": work["name"], "case": Path(work["case"]).name,
             "route": work["route"], "quantity": work["quantity"], "mode": work["mode"],
             "speed": work["speed"], "n": n, "workers": workers, "model_build": build,
             "serial_per_sample": t_serial / n, "identical_to_serial": same,
             "load_average": [load0, _load()], "capacity": probe, "free_cores": cores,
-            "runs": runs}
+            "runs": results}
 
 
 # --------------------------------------------------------------------------- report
@@ -480,6 +487,9 @@ def main(argv=None) -> dict:
     parser.add_argument("--isogai-level", default="coarse",
                         choices=["tiny", "coarse", "medium", "fine"])
     parser.add_argument("--no-dask", action="store_true", help="part (c) without Dask")
+    parser.add_argument("--runs", nargs="+", default=["processes", "dask", "dask_warm"],
+                        choices=["processes", "dask", "dask_warm"],
+                        help="part (c): the parallel runs besides the serial baseline")
     parser.add_argument("--update", action="store_true",
                         help="replace only the parts run now in an existing --out record "
                              "(each part keeps its own date and load average)")
@@ -529,12 +539,16 @@ def main(argv=None) -> dict:
         elif part == "samples":
             record["samples"] = samples_part(counts, args.mc_budget, args.seed)
         else:
-            record["parallel"] = []
+            # (with --update, the workloads not run now keep their old entries)
+            runs = []
             with tempfile.TemporaryDirectory() as folder:
                 for w in workloads(args.parallel, args.store_samples, args.isogai_samples,
                                    args.isogai_level, Path(folder)):
-                    record["parallel"].append(parallel_part(w, args.workers, args.seed,
-                                                            use_dask))
+                    runs.append(parallel_part(w, args.workers, args.seed, use_dask,
+                                              runs=args.runs))
+            now = {r["workload"] for r in runs}
+            record["parallel"] = [r for r in record.get("parallel") or []
+                                  if r["workload"] not in now] + runs
         record["part_wall"][part] = time.perf_counter() - t
     record["dask"] = use_dask
     record["total_wall"] = time.perf_counter() - t_start

@@ -171,3 +171,7 @@ def test_quick_scaling_benchmark_workers(tmp_path):
                 p["runs"]["serial"]["wall"] / (2 * r["wall"]))
             assert r["cpu_workers"] > 0 and 0 < r["cpu_ratio"] == pytest.approx(
                 p["runs"]["serial"]["cpu"] / r["cpu"])
+            assert r["work_ratio"] == pytest.approx(
+                p["runs"]["serial"]["cpu_in_probe_loops"] / r["cpu_in_probe_loops"])
+        assert r["probe_t_1"] > 0
+        assert r["steal_fraction"] is None or 0 <= r["steal_fraction"] < 1
