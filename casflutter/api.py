@@ -33,6 +33,7 @@ __all__ = ["Model", "build_model", "build_modes", "build_structural", "build_aer
            "wing_planform", "default_route", "export_bdf", "modal_data",
            "check_route",
            "track_case", "flutter_case", "divergence_case", "matching_note", "nondimensional",
+           "tracked_start", "follow_mode",
            "surface_displacements", "export_vtk", "load_case"]
 
 
@@ -415,6 +416,39 @@ def track_case(model: Model, *, values=None, parameter=None, modes=None,
     if note:
         tracked = dataclasses.replace(tracked, notes=tracked.notes + (note,))
     return tracked
+
+
+def tracked_start(model: Model, tracked, mode: int, flight):
+    """(lam convective at ``flight``, p (2m,)) of tracked ``mode`` (1-based) at the
+    converged sweep point nearest to ``flight``'s value of the track's parameter: the start
+    of an analysis at ``flight`` on the branch the track follows under that number (past a
+    frequency veering, the mode's in-vacuo guess there can reach another branch)."""
+    if mode not in tracked.modes:
+        raise CaseError(f"mode {mode} was not tracked (tracked: {list(tracked.modes)})")
+    j = list(tracked.modes).index(mode)
+    ok = np.flatnonzero(tracked.converged[:, j])
+    if ok.size == 0:
+        raise ConvergenceError(f"mode {mode}: no converged point in the track")
+    value = flight.parameter(tracked.parameter)
+    k = int(ok[np.argmin(np.abs(tracked.values[ok] - value))])
+    lam = tracked.eigenvalues[k, j] * model.system.ref_length / flight.speed
+    return complex(lam), np.asarray(tracked._eigenvectors[k][:, j])
+
+
+def follow_mode(model: Model, mode: int, value: float):
+    """Track ``mode`` (1-based) alone to ``value`` of the case's sweep parameter: the
+    sweep's points on the low-dynamic-pressure side of ``value``, then ``value`` itself
+    (the path a track of the whole sweep takes to it, one mode instead of all). The Track's
+    last point is the mode at ``value``; :func:`tracked_start` takes it from there."""
+    sweep = model.case.flight.sweep
+    if sweep is None:
+        raise CaseError("flight.sweep: is required to follow a mode (or give a track)")
+    q_at = model.flight.with_parameter(sweep.parameter, value).dynamic_pressure
+    before = [float(v) for v in sweep.values()
+              if model.flight.with_parameter(sweep.parameter, float(v)).dynamic_pressure
+              < q_at]
+    return track_case(model, values=np.asarray(before + [float(value)]),
+                      parameter=sweep.parameter, modes=[mode - 1])
 
 
 def nondimensional(model: Model, speed: float, frequency: float) -> dict:

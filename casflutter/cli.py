@@ -475,7 +475,7 @@ def _dask_scheduler(args):
 
 
 def _uq_run(args, case, method, route_arg, client):
-    from casflutter.api import build_model, track_case
+    from casflutter.api import build_model, follow_mode, track_case, tracked_start
     from casflutter.uq.adapt import uncertain_set
     from casflutter.uq.interval import interval
     from casflutter.uq.montecarlo import monte_carlo
@@ -488,7 +488,8 @@ def _uq_run(args, case, method, route_arg, client):
     uset = uncertain_set(model.case)
     out = _output_dir(model, args.out)
     if args.at is not None:
-        # the analysis point given: no track (on 3D Euler the track is most of the cost)
+        # the analysis point given: one mode followed instead of the case's track (on 3D
+        # Euler the track is most of the cost)
         parameter = model.case.flight.sweep.parameter
         if not 1 <= args.mode <= model.basis.n_modes:
             raise CaseError(f"--mode: {args.mode} is not a mode of the model "
@@ -498,8 +499,16 @@ def _uq_run(args, case, method, route_arg, client):
         except ValueError as exc:
             raise CaseError(f"--at: {parameter} = {args.at:g}: {exc}") from None
         onset = SimpleNamespace(mode=args.mode)
-        print(f"damping of mode {args.mode} evaluated at {parameter} = {args.at:.6g} "
-              f"(given; no track)")
+        # the mode alone along the sweep up to the point: the branch a full track calls
+        # mode N (its in-vacuo guess at the point may reach another past a veering)
+        followed = follow_mode(model, args.mode, args.at)
+        if not followed.converged[np.argmin(np.abs(followed.values - args.at)), 0]:
+            print(f"casflutter: solver failed: mode {args.mode} could not be followed to "
+                  f"{parameter} = {args.at:g}: {followed.message}", file=sys.stderr)
+            return 1
+        start = tracked_start(model, followed, args.mode, flight)
+        print(f"damping of mode {args.mode} evaluated at {parameter} = {args.at:.6g} (given; "
+              f"the mode followed alone over {followed.values.size} sweep points)")
     else:
         tracked = track_case(model)
         onsets = [c for c in tracked.crossings if c.kind == "onset"]
@@ -514,6 +523,7 @@ def _uq_run(args, case, method, route_arg, client):
         # where it is the margin
         evaluated_at = onset.on_unstable_side(0.02)
         flight = model.flight.with_parameter(tracked.parameter, evaluated_at)
+        start = tracked_start(model, tracked, onset.mode, flight)
         print(f"mean flutter onset: mode {onset.mode} at {tracked.parameter} = "
               f"{onset.value:.6g}; damping evaluated at {tracked.parameter} = "
               f"{evaluated_at:.6g}")
@@ -540,7 +550,7 @@ def _uq_run(args, case, method, route_arg, client):
             for quantity in ("damping", "flutter"):
                 try:
                     result = perturbation(model, uset, quantity=quantity, route=route,
-                                          flight=flight, mode=onset.mode)
+                                          flight=flight, mode=onset.mode, start=start)
                 except RouteNotAvailableError as exc:
                     print(f"route 1+2+3 {quantity}: not available: {exc}")
                     continue
@@ -550,7 +560,8 @@ def _uq_run(args, case, method, route_arg, client):
             n = args.samples or settings.samples
             result = monte_carlo(model, uset, n, route=route, quantity="damping",
                                  seed=settings.seed, method=settings.sampling, flight=flight,
-                                 mode=onset.mode, path=out / f"montecarlo_route{route}.jsonl",
+                                 mode=onset.mode, start=start,
+                                 path=out / f"montecarlo_route{route}.jsonl",
                                  resume=args.resume, workers=args.workers or 1,
                                  scheduler=client, progress=ProgressReporter(sys.stderr),
                                  builder=build_model)
@@ -564,7 +575,7 @@ def _uq_run(args, case, method, route_arg, client):
 
             result = sobol(model, uset, _sobol_samples(args, settings), route=route,
                            quantity="damping", seed=settings.seed, method=settings.sampling,
-                           flight=flight, mode=onset.mode,
+                           flight=flight, mode=onset.mode, start=start,
                            path=out / f"sobol_route{route}.jsonl", resume=args.resume,
                            workers=args.workers or 1, scheduler=client,
                            progress=ProgressReporter(sys.stderr), builder=build_model)
@@ -575,7 +586,7 @@ def _uq_run(args, case, method, route_arg, client):
 
             result = polynomial_chaos(model, uset, args.degree or settings.degree,
                                       route=route, quantity="damping", seed=settings.seed,
-                                      flight=flight, mode=onset.mode)
+                                      flight=flight, mode=onset.mode, start=start)
             print(result.summary())
             _save_json(result, out / f"pce_route{route}.json")
             if not result.success or result.n_failed:
@@ -587,14 +598,14 @@ def _uq_run(args, case, method, route_arg, client):
                 print("the case has no fuzzy parameters: its parameters are treated as "
                       "triangular fuzzy numbers (normal: support mean +- 3 std)")
             result = fuzzy(model, uset, quantity=quantity, route=route, flight=flight,
-                           mode=onset.mode, k_sigma=3.0)
+                           mode=onset.mode, start=start, k_sigma=3.0)
             print(result.summary())
             _save_json(result, out / f"fuzzy_{quantity}_route{route}.json")
             if not result.success:
                 status = 1
         else:
             result = interval(model, uset, quantity=quantity, route=route, flight=flight,
-                              mode=onset.mode, k_sigma=3.0)
+                              mode=onset.mode, start=start, k_sigma=3.0)
             print(result.summary())
             suffix = "" if quantity == "damping" else f"_{quantity}"
             _save_json(result, out / f"interval{suffix}_route{route}.json")
@@ -797,7 +808,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="montecarlo: also write montecarlo_route<r>.h5 (h5py)")
     p.add_argument("--at", type=float, metavar="VALUE",
                    help="analyse at this value of the sweep parameter (with --mode) instead "
-                        "of just beyond the tracked onset: no track")
+                        "of just beyond the tracked onset: only that mode is followed along "
+                        "the sweep to it")
     p.add_argument("--mode", type=_integer(1, 1000),
                    help="with --at: the structural mode followed (1-based)")
     p.add_argument("--out")

@@ -34,9 +34,11 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from casflutter.api import build_model, flutter_case, track_case  # noqa: E402
+from casflutter.api import (build_model, flutter_case, track_case,  # noqa: E402
+                            tracked_start)
 from casflutter.case import load_case  # noqa: E402
 from casflutter.io.checkpoint import Checkpoint  # noqa: E402
+from casflutter.results import to_jsonable  # noqa: E402
 from casflutter.uq.adapt import uncertain_set  # noqa: E402
 from casflutter.uq.interval import interval  # noqa: E402
 from casflutter.uq.montecarlo import monte_carlo  # noqa: E402
@@ -98,9 +100,17 @@ def main(argv=None):
         steady = model.aero.steady(model.flight)
         tracked, onsets = flutter_altitude(model)
         save(plotting.damping_frequency(tracked), "track")     # the Track object: now
-        return {"grid": {"cells": int(model.aero.fv.n_cells), "steady": steady.info},
-                "track": tracked.to_dict(), "track_summary": tracked.summary(),
-                "flutter": [p.to_dict() for p in onsets]}
+        record = {"grid": {"cells": int(model.aero.fv.n_cells), "steady": steady.info},
+                  "track": tracked.to_dict(), "track_summary": tracked.summary(),
+                  "flutter": [p.to_dict() for p in onsets]}
+        if onsets:
+            # every mode's tracked eigenpair next to the analysis altitude: parts 3 and 4
+            # start there (a mode's in-vacuo guess may reach another branch past a veering)
+            top = max(p.value for p in onsets)
+            at = model.flight.with_parameter("altitude", top + args.above)
+            record["starts"] = {str(m): to_jsonable(tracked_start(model, tracked, m, at))
+                                for m in tracked.modes}
+        return record
 
     mean = ck.part("mean", mean_part)
     files[:] = [out / f"{tag}_track.png"]
@@ -143,11 +153,15 @@ def main(argv=None):
     lo, hi = uset.bounds(3.0)
     store_x = np.linspace(lo[0], hi[0], 7)
 
+    def start(m):
+        lam, p = mean["starts"][str(m)]
+        return complex(lam["re"], lam["im"]), np.asarray(p["re"]) + 1j * np.asarray(p["im"])
+
     def store_part():
         real_parts = np.full((model.basis.n_modes, store_x.size), np.nan)
         for j in range(model.basis.n_modes):
             ctx = context(model, uset, route="2", quantity="damping", flight=flight,
-                          mode=j + 1, resolvent=RESOLVENT["2"])
+                          mode=j + 1, resolvent=RESOLVENT["2"], start=start(j + 1))
             for i, x in enumerate(store_x):
                 value, ok, *_ = ctx.evaluate(np.array([x]))
                 real_parts[j, i] = value if ok else np.nan
@@ -160,13 +174,13 @@ def main(argv=None):
     def route_part(r):
         def compute():
             ctx = context(model, uset, route=r, quantity="damping", flight=flight, mode=mode,
-                          resolvent=RESOLVENT[r])
+                          resolvent=RESOLVENT[r], start=start(mode))
             damping = perturbation(model, uset, quantity="damping", route=r, ctx=ctx)
             mc = monte_carlo(model, uset, args.samples, route=r, quantity="damping",
                              seed=model.case.analyses.uq.seed, ctx=ctx)
             iv = interval(model, uset, route=r, k_sigma=3, ctx=ctx)
             ctxf = context(model, uset, route=r, quantity="flutter", flight=flight,
-                           mode=mode, resolvent=RESOLVENT[r])
+                           mode=mode, resolvent=RESOLVENT[r], start=start(mode))
             flutter = perturbation(model, uset, quantity="flutter", route=r, ctx=ctxf)
             return {"resolvent": RESOLVENT[r] or "route's own", "damping": damping.to_dict(),
                     "flutter": flutter.to_dict(), "interval": iv.to_dict(),

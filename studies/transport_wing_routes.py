@@ -39,9 +39,11 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from casflutter.api import build_model, euler_wing, flutter_case, track_case  # noqa: E402
+from casflutter.api import (build_model, euler_wing, flutter_case,  # noqa: E402
+                            follow_mode, track_case, tracked_start)
 from casflutter.case import load_case  # noqa: E402
 from casflutter.io.checkpoint import Checkpoint  # noqa: E402
+from casflutter.results import to_jsonable  # noqa: E402
 from casflutter.stability.equilibrium import equilibrium_model, solve_equilibrium  # noqa: E402
 from casflutter.stability.eigen import initial_guess, solve_eigen  # noqa: E402
 from casflutter.stability.routes import get_route  # noqa: E402
@@ -173,9 +175,21 @@ def main(argv=None):
 
     static = ck.part("static", static_part)
 
+    # the jig-shape flutter mode at the evaluation altitude, followed alone from the sweep's
+    # start: the start of parts 2b-4 (the in-vacuo guess of mode 1 at 1.61 km reaches the
+    # mode-2 branch past the bending-torsion veering near 3 km)
+    def start_part():
+        followed = follow_mode(model, mode, onset["evaluate_km"])
+        return to_jsonable(tracked_start(model, followed, mode, flight))
+
+    lam_start, p_start = ck.part("start", start_part)
+    start = (complex(lam_start["re"], lam_start["im"]),
+             np.asarray(p_start["re"]) + 1j * np.asarray(p_start["im"]))
+    model.system.resolvent.solver.clear()
+
     def flutter3_part():
         r3 = get_route("3", model)
-        mean = r3.mean_state(model, flight, mode=j0)
+        mean = r3.mean_state(model, flight, mode=j0, start=start)
         fp = r3.flutter(mean, parameter="altitude", value=onset["altitude_km"],
                         sensitivities=True, names=uset.names)
         return {"altitude_km": fp.value, "success": fp.success, "message": fp.message,
@@ -192,7 +206,7 @@ def main(argv=None):
         res = {}
         for r in ROUTES:
             p = perturbation(model, uset, quantity="damping", route=r, flight=flight,
-                             mode=mode)
+                             mode=mode, start=start)
             res[r] = {"value": p.value, "gradient": p.gradient.tolist(),
                       "normalised": p.normalised.tolist(), "std": p.std}
         return res
@@ -207,12 +221,12 @@ def main(argv=None):
             for r in ("1", "2"):
                 # route 1+2 on the interface basis: the mean's series, no LU per sample
                 mc = monte_carlo(model, us, args.samples, route=r, quantity="damping",
-                                 seed=seed, flight=flight, mode=mode,
+                                 seed=seed, flight=flight, mode=mode, start=start,
                                  resolvent="series" if r == "2" else None)
                 res[r] = {"values": mc.values.tolist(), "theta": mc.theta[:, 0].tolist(),
                           "per_sample_s": mc.per_sample_s, "failed": mc.n_failed}
             pce = polynomial_chaos(model, us, 3, route="3", quantity="damping", seed=seed,
-                                   flight=flight, mode=mode)
+                                   flight=flight, mode=mode, start=start)
             surrogate = PolynomialChaos(us.mean, us.std, 3)
             surrogate.coefficients = np.asarray(pce.coefficients)
             theta = np.asarray(res["1"]["theta"])[:, None]

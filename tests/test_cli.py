@@ -66,16 +66,17 @@ def test_uq_perturbation_all_routes(tmp_path, capsys):
     assert (tmp_path / "perturbation_flutter_route2.json").exists()
 
 
-def test_uq_at_a_given_point_skips_the_track(tmp_path, capsys):
-    """--at/--mode: the damping analysed where the user says (no track), the same numbers
-    as at the same point through the track; incomplete or bad values are one-line errors."""
+def test_uq_at_a_given_point_follows_one_mode(tmp_path, capsys):
+    """--at/--mode: the damping analysed where the user says (the mode alone followed along
+    the sweep to it, not the whole track), the same number as a direct analysis there;
+    incomplete or bad values are one-line errors."""
     from casflutter.uq.perturbation import perturbation
 
     rc = main(["uq", str(CASES / "goland_store.yaml"), "--method", "perturbation",
                "--route", "2", "--at", "219.5", "--mode", "2", "--out", str(tmp_path)])
     assert rc == 0
     out = capsys.readouterr().out
-    assert "evaluated at speed = 219.5 (given; no track)" in out
+    assert "evaluated at speed = 219.5 (given; the mode followed alone over" in out
     stored = json.loads((tmp_path / "perturbation_damping_route2.json").read_text())
     from casflutter.api import build_model
     from casflutter.uq.adapt import uncertain_set
@@ -83,7 +84,7 @@ def test_uq_at_a_given_point_skips_the_track(tmp_path, capsys):
     model = build_model(CASES / "goland_store.yaml")
     direct = perturbation(model, uncertain_set(model.case), route="2", mode=2,
                           flight=model.flight.with_parameter("speed", 219.5))
-    assert stored["value"] == pytest.approx(direct.value, rel=1e-12)
+    assert stored["value"] == pytest.approx(direct.value, rel=1e-9)     # Newton's tol
     for argv, key in ((["--at", "219.5"], "--at and --mode"),
                       (["--at", "219.5", "--mode", "9"], "--mode"),
                       (["--at", "-5", "--mode", "2"], "--at")):

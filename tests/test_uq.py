@@ -240,6 +240,30 @@ def test_interface_basis_residual_serves_interval_and_flutter(model, flight):
         exact.route.residual(exact.mean, "taylor")
 
 
+def test_tracked_start_and_follow_mode_stay_on_the_tracked_branch(model):
+    """The mean solve started from a track (tracked_start) converges to the track's
+    eigenvalue there; follow_mode tracks one mode to a value along the sweep's path and
+    lands on the same eigenvalue as the whole track. (On the tiny transport wing past its
+    bending-torsion veering, the in-vacuo guess of mode 1 at 1.61 km reached the mode-2
+    branch, Re lam -4.94 1/s, where the tracked mode 1 is just unstable: why the CLI starts
+    from a track.)"""
+    from casflutter.api import follow_mode, track_case, tracked_start
+
+    tracked = track_case(model)
+    speed = float(tracked.values[len(tracked.values) // 2])
+    flight = model.flight.with_parameter("speed", speed)
+    j = list(tracked.modes).index(2)
+    lam_track = tracked.eigenvalues[int(np.argmin(abs(tracked.values - speed))), j]
+    ctx = context(model, uncertain_set(model.case), route="2", flight=flight, mode=2,
+                  start=tracked_start(model, tracked, 2, flight))
+    assert abs(ctx.mean.solution.eigenvalue_physical - lam_track) <= 1e-7 * abs(lam_track)
+    followed = follow_mode(model, 2, speed)
+    assert followed.modes == (2,) and followed.values[-1] == speed
+    assert abs(followed.eigenvalues[-1, 0] - lam_track) <= 1e-7 * abs(lam_track)
+    with pytest.raises(Exception, match="mode 9 was not tracked"):
+        tracked_start(model, tracked, 9, flight)
+
+
 def test_perturbation_of_a_flutter_altitude():
     # an altitude flutter parameter (km) is read from the flight condition, not a field
     # of it; the first-order d h_F / d GJ against finite differences of re-solved points

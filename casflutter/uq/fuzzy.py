@@ -135,7 +135,7 @@ def fuzzy(model, uset: UncertainSet, *, alphas=DEFAULT_ALPHAS, quantity: str = "
           route="2", flight=None, mode: int = 2, k_sigma: float = 3.0, multistart: int = 3,
           n_random: int = 0, random_seed: int = 0, vertex_check: bool = True,
           nesting_tol: float = 1e-8, tol: float = 1e-10, max_iter: int = 200,
-          ctx=None) -> FuzzyResult:
+          ctx=None, start=None) -> FuzzyResult:
     """Membership function of ``quantity`` from alpha-cuts of fuzzy parameters.
 
     Parameters
@@ -155,7 +155,7 @@ def fuzzy(model, uset: UncertainSet, *, alphas=DEFAULT_ALPHAS, quantity: str = "
                          f"got {alphas!r}")
     fset, notes = as_fuzzy(uset, k_sigma=k_sigma)
     ctx = context(model, fset, route=route, quantity=quantity, flight=flight,
-                  mode=mode) if ctx is None else ctx
+                  mode=mode, start=start) if ctx is None else ctx
     results: dict[float, IntervalResult] = {}
     prev = None
     for alpha in a[::-1]:                       # 1 (a point) down to the support

@@ -714,7 +714,7 @@ def interval(model, uset, *, quantity: str = "damping", route="2", k_sigma: floa
              bounds=None, multistart: int = 3, starts=None, flight=None, mode: int = 2,
              n_random: int = 0, random_seed: int = 0, vertex_check: bool = True,
              formulation: str = "full", tol: float = 1e-10, max_iter: int = 200,
-             ctx=None) -> IntervalResult:
+             ctx=None, start=None) -> IntervalResult:
     """Lower and upper bounds of ``quantity`` over an uncertainty set of ``uset``.
 
     Parameters
@@ -738,6 +738,7 @@ def interval(model, uset, *, quantity: str = "damping", route="2", k_sigma: floa
         is a constraint; default) or "nested" (theta only; an inner rootfinder solves
         for the unknowns)
     ctx : a prebuilt `UQContext` of the same quantity (reuse across analyses)
+    start : (lam convective, p) of the mean solve (:func:`casflutter.uq.perturbation.context`)
     """
     t0 = time.perf_counter()
     if quantity not in ("damping", "flutter"):
@@ -746,7 +747,7 @@ def interval(model, uset, *, quantity: str = "damping", route="2", k_sigma: floa
         raise ValueError(f"unknown formulation {formulation!r}; choose from "
                          f"{sorted(FORMULATIONS)}")
     ctx = context(model, uset, route=route, quantity=quantity, flight=flight,
-                  mode=mode) if ctx is None else ctx
+                  mode=mode, start=start) if ctx is None else ctx
     if ctx.quantity != quantity:
         raise ValueError(f"ctx was built for quantity {ctx.quantity!r}, not {quantity!r}")
     uset_ = uncertainty_set(uset, set_kind, k_sigma=k_sigma, bounds=bounds,

@@ -99,18 +99,19 @@ class SampleTask:
     """
 
     def __init__(self, builder, case_path, uset: UncertainSet, route, quantity, flight,
-                 mode, terms, resolvent=None):
+                 mode, terms, resolvent=None, start=None):
         self.builder = builder
         self.case_path = str(case_path)
         self.uset = uset.to_dict()
         self.route, self.quantity, self.flight = str(route), quantity, flight
         self.mode, self.terms, self.resolvent = mode, terms, resolvent
+        self.start = start
 
     def __call__(self):
         model = self.builder(self.case_path)
         ctx = context(model, UncertainSet.from_dict(self.uset), route=self.route,
                       quantity=self.quantity, flight=self.flight, mode=self.mode,
-                      terms=self.terms, resolvent=self.resolvent)
+                      terms=self.terms, resolvent=self.resolvent, start=self.start)
         return _task(ctx)
 
 
@@ -126,7 +127,7 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
                 seed: int = 0, method: str = "random", flight=None, mode: int = 2,
                 path=None, resume: bool = False, workers: int = 1, scheduler=None,
                 progress=None, builder=None, terms: int = 4, ctx=None,
-                design=None, resolvent: str | None = None) -> MonteCarloResult:
+                design=None, resolvent: str | None = None, start=None) -> MonteCarloResult:
     """Monte Carlo of ``quantity`` by ``route`` over ``n`` seeded samples of ``uset``.
 
     Parameters
@@ -148,9 +149,10 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
         design of :mod:`casflutter.uq.sobol`); ``method`` then names it in the store header
     resolvent : "series" evaluates route 1+2 damping on the interface basis (no
         factorisation per sample; :meth:`casflutter.stability.routes.Route.eigen`)
+    start : (lam convective, p) of the mean solve (:func:`casflutter.uq.perturbation.context`)
     """
     ctx = context(model, uset, route=route, quantity=quantity, flight=flight, mode=mode,
-                  terms=terms, resolvent=resolvent) if ctx is None else ctx
+                  terms=terms, resolvent=resolvent, start=start) if ctx is None else ctx
     theta = (sample(uset, n, method=method, seed=seed) if design is None
              else np.asarray(design, float).reshape(n, uset.size))
     fl = ctx.mean.flight
@@ -181,7 +183,7 @@ def monte_carlo(model, uset: UncertainSet, n: int, *, route="2", quantity: str =
                              "(model.case.source_path) and a picklable builder "
                              "(casflutter.api.build_model) to rebuild it in each worker")
         factory = SampleTask(builder, source, uset, ctx.route.name, quantity, fl, mode, terms,
-                             ctx.resolvent)
+                             ctx.resolvent, ctx.start)
     else:
         task = _task(ctx)
 

@@ -167,7 +167,7 @@ class PCEResult(Result):
 
 def polynomial_chaos(model, uset: UncertainSet, degree: int, *, route="2",
                      quantity: str = "damping", seed: int = 0, flight=None, mode: int = 2,
-                     ctx=None) -> PCEResult:
+                     ctx=None, start=None) -> PCEResult:
     """Fit a degree-``degree`` Hermite PCE of ``quantity`` by ``route`` (normal,
     independent parameters) on ``training_size(P)`` Sobol' evaluations.
 
@@ -187,7 +187,8 @@ def polynomial_chaos(model, uset: UncertainSet, degree: int, *, route="2",
     design = sobol_normal_design(uset, n, seed)
     t0 = time.perf_counter()
     mc = monte_carlo(model, uset, n, route=route, quantity=quantity, seed=seed,
-                     method="sobol-pce", flight=flight, mode=mode, ctx=ctx, design=design)
+                     method="sobol-pce", flight=flight, mode=mode, ctx=ctx, design=design,
+                     start=start)
     ok = mc.converged
     pce = PolynomialChaos(uset.mean, uset.std, int(degree))
     common = dict(quantity=quantity, route=mc.route, mode=int(mode), names=uset.names,

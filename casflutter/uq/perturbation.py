@@ -61,6 +61,8 @@ class UQContext:
     #: the interface resolvent of the damping samples ("series": the interface basis;
     #: None: the route's own)
     resolvent: str | None = None
+    #: (lam convective, p) the mean solve started from (None: the in-vacuo guess)
+    start: tuple | None = None
 
     def residual(self):
         return self.route.residual(self.mean, self.resolvent)
@@ -90,19 +92,28 @@ class UQContext:
 
 
 def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
-            mode: int = 2, terms: int = 4, resolvent: str | None = None) -> UQContext:
+            mode: int = 2, terms: int = 4, resolvent: str | None = None,
+            start=None) -> UQContext:
     """Build the shared state: mean solution of structural ``mode`` (1-based) at the
     flight condition (default the case's), the route, and for "flutter" the mean Hopf
     point (from the mean eigen-solution). ``resolvent`` "series" evaluates route 1+2
-    damping samples on the interface basis (:meth:`Route.eigen`)."""
+    damping samples on the interface basis (:meth:`Route.eigen`).
+
+    ``start`` = (lam convective, p (2m,)) starts the mean solve there instead of from the
+    mode's in-vacuo guess: past a frequency veering the in-vacuo guess of a mode can reach
+    another branch than the one a track followed under that number
+    (:func:`casflutter.api.tracked_start` gives the track's).
+    """
     if quantity not in QUANTITIES:
         raise ValueError(f"unknown quantity {quantity!r}; choose from {QUANTITIES}")
     r = get_route(route, model)
     r.check_resolvent(resolvent)             # before the mean solve, not at the first sample
     smap = StructureMap(model.structure, uset)
-    mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms)
+    mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms,
+                        start=start)
     ctx = UQContext(model=model, uset=uset, route=r, quantity=quantity, mean=mean,
-                    smap=smap, parameter=flutter_parameter(model), resolvent=resolvent)
+                    smap=smap, parameter=flutter_parameter(model), resolvent=resolvent,
+                    start=start)
     if quantity == "flutter" and r.name == "3":
         # the equilibrium re-solved at each step (Newton on the speed, secant otherwise)
         ctx.flutter = r.flutter(mean, parameter=ctx.parameter, names=smap.names,
@@ -149,7 +160,8 @@ class PerturbationResult:
     def summary(self) -> str:
         lines = [f"perturbation, route {self.route}, {self.quantity} of mode {self.mode} "
                  f"at U = {self.speed:.6g} m/s, rho = {self.density:.6g} kg/m^3: "
-                 f"{self.value:.8g} {self.unit} (first-order std {self.std:.4g})",
+                 f"{self.value:.8g} {self.unit} (first-order std {self.std:.4g}; mode at "
+                 f"{self.frequency / (2 * math.pi):.5g} Hz)",
                  f" {'parameter':>22s} {'d value/d theta':>16s} {'normalised':>12s}"]
         lines += [f" {n:>22s} {g:+16.6e} {s:+12.5f}"
                   for n, g, s in zip(self.names, self.gradient, self.normalised)]
@@ -164,7 +176,8 @@ class PerturbationResult:
 
 
 def perturbation(model, uset, *, quantity: str = "damping", route="2", flight=None,
-                 mode: int = 2, ctx: UQContext | None = None) -> PerturbationResult:
+                 mode: int = 2, ctx: UQContext | None = None,
+                 start=None) -> PerturbationResult:
     """Exact first-order sensitivities of ``quantity`` for one route.
 
     Parameters
@@ -177,9 +190,10 @@ def perturbation(model, uset, *, quantity: str = "damping", route="2", flight=No
     flight : FlightCondition (default the case's)
     mode : 1-based structural mode followed
     ctx : a prebuilt `UQContext` (reuse across analyses)
+    start : (lam convective, p) of the mean solve (see :func:`context`)
     """
     ctx = context(model, uset, route=route, quantity=quantity, flight=flight,
-                  mode=mode) if ctx is None else ctx
+                  mode=mode, start=start) if ctx is None else ctx
     mean = ctx.mean
     theta0 = uset.mean
     if quantity == "damping":

@@ -100,7 +100,7 @@ def _intervals(f_A, f_B, f_AB, confidence: float, seed: int):
 def sobol(model, uset: UncertainSet, n: int, *, route="2", quantity: str = "damping",
           seed: int = 0, method: str = "random", flight=None, mode: int = 2, path=None,
           resume: bool = False, workers: int = 1, scheduler=None, progress=None,
-          builder=None, confidence: float = 0.95) -> SobolResult:
+          builder=None, confidence: float = 0.95, start=None) -> SobolResult:
     """Sobol' indices of ``quantity`` by ``route`` from ``n`` base samples (n (p + 2)
     evaluations; a power of 2 suits SciPy's estimator). Arguments as
     :func:`casflutter.uq.montecarlo.monte_carlo`. Raises ConvergenceError when a sample
@@ -119,7 +119,7 @@ def sobol(model, uset: UncertainSet, n: int, *, route="2", quantity: str = "damp
     run = monte_carlo(model, uset, design.shape[0], route=route, quantity=quantity,
                       seed=seed, method=f"saltelli-{method}", flight=flight, mode=mode,
                       path=path, resume=resume, workers=workers, scheduler=scheduler,
-                      progress=progress, builder=builder, design=design)
+                      progress=progress, builder=builder, design=design, start=start)
     if not run.success or run.n_converged < design.shape[0]:
         raise ConvergenceError(f"Sobol' indices: {run.message}; every row of Saltelli's "
                                f"design is needed (see the result file for the failures)")
