@@ -116,36 +116,72 @@ def main(argv=None):
     files[:] = [out / f"{tag}_track.png"]
     # the track's factorisations are not needed by the parts about one flight condition
     model.system.resolvent.solver.clear()
-    if not mean["flutter"]:
-        # a result too: the later parts need a flutter point
-        text = (f"# Goland wing with tip store, 3D Euler ({args.level} grid)\n\nNo flutter "
-                f"onset in the sweep at Mach {model.flight.mach}: {mean['track_summary']}"
-                f"\n\n![track]({tag}_track.png)\n")
-        (out / f"{tag}.md").write_text(text)
-        print(text)
-        return
-    fp = max(mean["flutter"], key=lambda p: p["value"])   # the highest onset: flutter below
-    mode = int(fp["mode"])                                  # 1-based
+    # 2. flutter altitude vs Mach (also when the case Mach has no onset: where it flutters
+    # is the question then) ---------------------------------------------------------------
+    def least_damped(tracked_dict):
+        """(max Re lam 1/s over the sweep and the modes, its altitude km, its mode)."""
+        lam = np.asarray(tracked_dict["eigenvalues"]["re"], float)
+        k, j = np.unravel_index(np.nanargmax(lam), lam.shape)
+        return float(lam[k, j]), float(tracked_dict["values"][k]), int(
+            tracked_dict["modes"][j])
 
-    # 2. flutter altitude vs Mach ----------------------------------------------------------
     def mach_part(mach):
         def compute():
             try:
                 m = build_model(case_at(base, level=args.level, mach=mach))
-                _, pts = flutter_altitude(m)
+                tracked, pts = flutter_altitude(m)
                 m.system.resolvent.solver.clear()
             except Exception as exc:  # a failed Mach point is recorded, the study goes on
                 return {"mach": mach, "failure": str(exc)}
+            top = least_damped(tracked.to_dict())
+            row = {"mach": mach, "max_damping": top[0], "max_damping_km": top[1],
+                   "max_damping_mode": top[2], "track_summary": tracked.summary()}
             if not pts:
-                return {"mach": mach, "altitude_km": float("nan"), "frequency": float("nan")}
+                return {**row, "altitude_km": float("nan"), "frequency": float("nan")}
             q = max(pts, key=lambda q: q.value)
-            return {"mach": mach, "altitude_km": q.value, "frequency": q.frequency}
+            return {**row, "altitude_km": q.value, "frequency": q.frequency, "mode": q.mode}
         return compute
 
-    by_mach = [{"mach": model.flight.mach, "altitude_km": fp["value"],
-                "frequency": fp["frequency"]}]
+    top = least_damped(mean["track"])
+    fp = max(mean["flutter"], key=lambda p: p["value"]) if mean["flutter"] else None
+    by_mach = [{"mach": model.flight.mach, "max_damping": top[0], "max_damping_km": top[1],
+                "max_damping_mode": top[2],
+                "altitude_km": fp["value"] if fp else float("nan"),
+                "frequency": fp["frequency"] if fp else float("nan")}]
     by_mach += [ck.part(f"mach_{mach:g}", mach_part(mach)) for mach in args.machs]
     by_mach.sort(key=lambda r: r["mach"])
+
+    def mach_table():
+        lines = ["| Mach | flutter altitude [km] | omega [rad/s] | least-damped Re lam [1/s] "
+                 "(altitude km, mode) |", "|---|---|---|---|"]
+        for r in by_mach:
+            if "failure" in r:
+                lines.append(f"| {r['mach']:g} | failed: {r['failure']} | | |")
+            else:
+                lines.append(f"| {r['mach']:g} | {r['altitude_km']:.4f} | "
+                             f"{r['frequency']:.3f} | {r['max_damping']:+.3f} "
+                             f"({r['max_damping_km']:g}, {r['max_damping_mode']}) |")
+        return lines
+
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot([r["mach"] for r in by_mach], [r.get("altitude_km", np.nan) for r in by_mach],
+            "o-")
+    ax.set_xlabel("Mach number")
+    ax.set_ylabel("flutter altitude [km]")
+    ax.grid(True)
+    fig.tight_layout()
+    save(fig, "mach")
+    if fp is None:
+        # a result too: the damping analyses need a flutter point
+        text = "\n".join([f"# Goland wing with tip store, 3D Euler ({args.level} grid)", "",
+                          f"No flutter onset in the sweep at Mach {model.flight.mach}: "
+                          f"{mean['track_summary']}", "", "## Flutter altitude vs Mach", ""]
+                         + mach_table() + ["", f"![track]({tag}_track.png)",
+                                           f"![mach]({tag}_mach.png)"]) + "\n"
+        (out / f"{tag}.md").write_text(text)
+        print(text)
+        return
+    mode = int(fp["mode"])                                  # 1-based
 
     # 3. and 4. damping analyses just above the flutter altitude ---------------------------
     uset = uncertain_set(model.case)
@@ -198,14 +234,6 @@ def main(argv=None):
 
     # -- figures --------------------------------------------------------------------------
     fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.plot([r["mach"] for r in by_mach], [r.get("altitude_km", np.nan) for r in by_mach],
-            "o-")
-    ax.set_xlabel("Mach number")
-    ax.set_ylabel("flutter altitude [km]")
-    ax.grid(True)
-    fig.tight_layout()
-    save(fig, "mach")
-    fig, ax = plt.subplots(figsize=(5, 3.5))
     for j in range(real_parts.shape[0]):
         ax.plot(store_x, real_parts[j], "o-", label=f"mode {j + 1}")
     ax.set_xlabel("store x [m aft of the leading edge]")
@@ -227,13 +255,7 @@ def main(argv=None):
         lines.append(f"- onset of mode {p['mode']}: altitude {p['value']:.4f} km, "
                      f"{p['frequency']:.3f} rad/s ({p['frequency'] / 2 / np.pi:.3f} Hz), "
                      f"U = {p['speed']:.1f} m/s, unstable {p['unstable_side']}")
-    lines += ["", "## Flutter altitude vs Mach", "", "| Mach | altitude [km] | omega [rad/s] |",
-              "|---|---|---|"]
-    for r in by_mach:
-        if "failure" in r:
-            lines.append(f"| {r['mach']:g} | failed: {r['failure']} | |")
-        else:
-            lines.append(f"| {r['mach']:g} | {r['altitude_km']:.4f} | {r['frequency']:.3f} |")
+    lines += ["", "## Flutter altitude vs Mach", ""] + mach_table()
     lines += ["", f"## Store position at {store['altitude_km']:.3f} km "
               f"({args.above} km above the flutter altitude; route 1+2, interface basis)", "",
               "| store x [m] | " + " | ".join(f"Re lam{j + 1}" for j in
