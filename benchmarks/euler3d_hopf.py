@@ -25,16 +25,16 @@ import argparse
 import json
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 from types import SimpleNamespace
-
-import numpy as np
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from casflutter.api import build_model, flutter_case, track_case  # noqa: E402
 from casflutter.case import parse_case, read_case_mapping  # noqa: E402
+from casflutter.results import from_jsonable  # noqa: E402
 from casflutter.stability.flutter import solve_flutter  # noqa: E402
 from procmem import reset_peak, status_gb  # noqa: E402  (benchmarks/procmem.py)
 
@@ -54,16 +54,20 @@ def _case(path: Path, aero: dict):
 def _recorded_onset(path: Path) -> SimpleNamespace:
     """The highest successful mean flutter onset of a study record (value km, frequency
     rad/s, speed m/s, 1-based mode, modal eigenvector)."""
-    record = json.loads(path.read_text())
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:          # bad input: one line, exit 2
+        print(f"--start-from: {path}: not a readable JSON record "
+              f"({' '.join(str(exc).split())})", file=sys.stderr)
+        raise SystemExit(2) from None
     points = [p for p in record.get("mean", {}).get("flutter", []) if p.get("success")]
     if not points:
         raise SystemExit(f"{path}: no mean flutter onset in the record")
     p = max(points, key=lambda q: q["value"])
-    vec = p["eigenvector"]              # casflutter.results.to_jsonable: {"re", "im"}
-    vec = np.asarray(vec["re"]) + 1j * np.asarray(vec["im"])
     level = record.get("header", {}).get("level", "?")
     return SimpleNamespace(value=float(p["value"]), frequency=float(p["frequency"]),
-                           speed=float(p["speed"]), mode=int(p["mode"]), eigenvector=vec,
+                           speed=float(p["speed"]), mode=int(p["mode"]),
+                           eigenvector=from_jsonable(p["eigenvector"]),
                            source=f"{level} grid, {path.name}")
 
 

@@ -279,18 +279,20 @@ def workloads(names, n_store: int, n_isogai: int, isogai_level: str, folder: Pat
 _SPIN = "s = 0\nfor i in range(15_000_000):\n    s += i\n"
 
 
-def capacity(workers: int) -> dict:
-    """Cores this machine gives us now: a CPU-bound loop (~1.5 s) run alone and as
-    ``workers`` concurrent processes; ``cores`` = workers T_1 / T_workers (1 .. workers)."""
-    def run(k):
-        t = time.perf_counter()
-        procs = [subprocess.Popen([sys.executable, "-c", _SPIN]) for _ in range(k)]
-        for proc in procs:
-            proc.wait()
-        return time.perf_counter() - t
+def _spin(k: int) -> float:
+    """Wall time of ``k`` concurrent processes each running the CPU-bound loop (~1.5 s)."""
+    t = time.perf_counter()
+    procs = [subprocess.Popen([sys.executable, "-c", _SPIN]) for _ in range(k)]
+    for proc in procs:
+        proc.wait()
+    return time.perf_counter() - t
 
-    t1 = run(1)
-    tk = run(workers)
+
+def capacity(workers: int) -> dict:
+    """Cores this machine gives us now: the loop run alone and as ``workers`` concurrent
+    processes; ``cores`` = workers T_1 / T_workers (1 .. workers)."""
+    t1 = _spin(1)
+    tk = _spin(workers)
     return {"t_1": t1, "t_workers": tk, "cores": workers * t1 / tk}
 
 
@@ -300,22 +302,21 @@ def _cpu(who) -> float:
 
 
 def _host_ticks():
-    """(busy, steal, total) clock ticks of all CPUs so far (/proc/stat; None elsewhere).
-    Steal is the time the hypervisor ran someone else on our virtual CPUs."""
+    """(steal, total) clock ticks of all CPUs so far (/proc/stat; None elsewhere). Steal is
+    the time the hypervisor ran someone else on our virtual CPUs."""
     try:
         with open("/proc/stat") as f:
-            fields = [int(v) for v in f.readline().split()[1:]]
+            fields = [int(v) for v in f.readline().split()[1:9]]
     except (OSError, ValueError):
         return None
-    user, nice, system, idle, iowait, irq, softirq, steal = (fields + [0] * 8)[:8]
-    return (user + nice + system + irq + softirq, steal, sum(fields[:8]))
+    return (fields[7] if len(fields) > 7 else 0), sum(fields)
 
 
 def _steal_fraction(t0, t1) -> float | None:
     """Share of the CPUs' time stolen by the host between two :func:`_host_ticks`."""
-    if t0 is None or t1 is None or t1[2] == t0[2]:
+    if t0 is None or t1 is None or t1[1] == t0[1]:
         return None
-    return (t1[1] - t0[1]) / (t1[2] - t0[2])
+    return (t1[0] - t0[0]) / (t1[1] - t0[1])
 
 
 def _worker_cpu(client) -> float:
@@ -348,7 +349,7 @@ def parallel_part(work: dict, workers: int, seed: int, dask: bool = True,
         # the single-core speed just before the run: CPU seconds are not a measure of
         # work on a shared host (the same serial workload took 312 CPU s one day and 491
         # another), CPU s / t_1 is (in probe loops)
-        t1 = capacity(1)["t_1"]
+        t1 = _spin(1)
         c0 = _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
         w0 = _worker_cpu(client)
         h0 = _host_ticks()

@@ -56,6 +56,22 @@ def to_jsonable(value):
     return value
 
 
+def from_jsonable(value):
+    """The inverse of :func:`to_jsonable` for complex data: a {"re", "im"} mapping becomes a
+    complex number (an ndarray where the parts are lists); other mappings and lists are
+    converted item by item."""
+    if isinstance(value, dict):
+        if set(value) == {"re", "im"}:
+            re, im = value["re"], value["im"]
+            if isinstance(re, list):
+                return np.asarray(re, float) + 1j * np.asarray(im, float)
+            return complex(re, im)
+        return {k: from_jsonable(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [from_jsonable(v) for v in value]
+    return value
+
+
 class Result:
     """Mixin: generic to_dict / save for frozen dataclasses."""
 

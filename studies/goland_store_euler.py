@@ -38,7 +38,7 @@ from casflutter.api import (build_model, flutter_case, track_case,  # noqa: E402
                             tracked_start)
 from casflutter.case import load_case  # noqa: E402
 from casflutter.io.checkpoint import Checkpoint  # noqa: E402
-from casflutter.results import to_jsonable  # noqa: E402
+from casflutter.results import from_jsonable, to_jsonable  # noqa: E402
 from casflutter.uq.adapt import uncertain_set  # noqa: E402
 from casflutter.uq.interval import interval  # noqa: E402
 from casflutter.uq.montecarlo import monte_carlo  # noqa: E402
@@ -120,7 +120,7 @@ def main(argv=None):
     # is the question then) ---------------------------------------------------------------
     def least_damped(tracked_dict):
         """(max Re lam 1/s over the sweep and the modes, its altitude km, its mode)."""
-        lam = np.asarray(tracked_dict["eigenvalues"]["re"], float)
+        lam = from_jsonable(tracked_dict["eigenvalues"]).real
         k, j = np.unravel_index(np.nanargmax(lam), lam.shape)
         return float(lam[k, j]), float(tracked_dict["values"][k]), int(
             tracked_dict["modes"][j])
@@ -190,8 +190,7 @@ def main(argv=None):
     store_x = np.linspace(lo[0], hi[0], 7)
 
     def start(m):
-        lam, p = mean["starts"][str(m)]
-        return complex(lam["re"], lam["im"]), np.asarray(p["re"]) + 1j * np.asarray(p["im"])
+        return tuple(from_jsonable(mean["starts"][str(m)]))
 
     def store_part():
         real_parts = np.full((model.basis.n_modes, store_x.size), np.nan)

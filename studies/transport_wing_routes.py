@@ -43,7 +43,7 @@ from casflutter.api import (build_model, euler_wing, flutter_case,  # noqa: E402
                             follow_mode, track_case, tracked_start)
 from casflutter.case import load_case  # noqa: E402
 from casflutter.io.checkpoint import Checkpoint  # noqa: E402
-from casflutter.results import to_jsonable  # noqa: E402
+from casflutter.results import from_jsonable, to_jsonable  # noqa: E402
 from casflutter.stability.equilibrium import equilibrium_model, solve_equilibrium  # noqa: E402
 from casflutter.stability.eigen import initial_guess, solve_eigen  # noqa: E402
 from casflutter.stability.routes import get_route  # noqa: E402
@@ -182,9 +182,7 @@ def main(argv=None):
         followed = follow_mode(model, mode, onset["evaluate_km"])
         return to_jsonable(tracked_start(model, followed, mode, flight))
 
-    lam_start, p_start = ck.part("start", start_part)
-    start = (complex(lam_start["re"], lam_start["im"]),
-             np.asarray(p_start["re"]) + 1j * np.asarray(p_start["im"]))
+    start = tuple(from_jsonable(ck.part("start", start_part)))
     model.system.resolvent.solver.clear()
 
     def flutter3_part():

@@ -36,3 +36,16 @@ def test_another_header_starts_afresh(tmp_path):
     assert "onset" not in ck.data
     assert ck.part("onset", lambda: 2) == 2
     assert json.loads(path.read_text())["header"] == {"level": "coarse"}
+
+
+def test_complex_values_come_back_from_the_record(tmp_path):
+    """from_jsonable inverts to_jsonable for what the studies store (an eigenpair)."""
+    from casflutter.results import from_jsonable, to_jsonable
+
+    pair = (0.25 - 3.5j, np.array([1 + 2j, -0.5j, 3.0]))
+    stored = json.loads(json.dumps(to_jsonable(pair)))
+    lam, p = from_jsonable(stored)
+    assert lam == pair[0] and np.array_equal(p, pair[1])
+    grid = {"eigenvalues": to_jsonable(np.array([[1 + 1j, 2 - 1j]])), "modes": [1, 2]}
+    back = from_jsonable(json.loads(json.dumps(grid)))
+    assert back["modes"] == [1, 2] and back["eigenvalues"].shape == (1, 2)
