@@ -116,6 +116,34 @@ def test_first_order_route3_matches_the_exact_route(model, mean3):
     assert abs(static - static_fd) <= 1e-4 * abs(static)
 
 
+def test_static_part_without_a_factorisation_equals_the_relinearised_schur(model, mean3):
+    """The equilibrium's share y^H dS p from one forward and one adjoint solve on the mean
+    factorisation equals the central difference of the Schur matrices of the re-linearised
+    operators (each with its own LU), and factors nothing."""
+    from casflutter import linalg
+    from casflutter.stability import equilibrium as E
+
+    eqm, sol = mean3.model, mean3.solution
+    eq, system, basis, flight = eqm.equilibrium, eqm.system, mean3.basis, mean3.flight
+    lam, p = sol.eigenvalue, sol.eigenvector
+    blocks = system.blocks(basis.omega, basis.phi, basis.damping, flight)
+    y, _ = E._left_right(system, blocks, lam, p)
+    k = model.structure.index("r2")
+    dw, du = eq.d_w_dtheta[:, k], eq.d_u_dtheta[:, k]
+    before = sum(s.counter.factorizations for s in list(linalg._SOLVERS))
+    got, n_lin = E._schur_along(system, basis, flight, eqm.aero, eq, lam, p, y, [(dw, du)],
+                                1e-5)
+    assert sum(s.counter.factorizations for s in list(linalg._SOLVERS)) == before
+    assert n_lin == 2
+    plus, minus, h = E._operators_along(eqm.aero, eq, dw, np.asarray(
+        system.transfer @ du).ravel(), 1e-5)
+    S = [E.CoupledSystem(o, system.transfer).schur(lam, E.CoupledSystem(
+        o, system.transfer).blocks(basis.omega, basis.phi, basis.damping, flight))
+        for o in (plus, minus)]
+    expected = np.vdot(y, (S[0] - S[1]) @ p) * h
+    assert abs(got[0] - expected) <= 1e-7 * abs(expected)
+
+
 def test_first_order_route3_for_named_parameters_only(model, mean3):
     """names=: the equilibrium's share only where asked (two linearisations each), the
     same numbers there, NaN elsewhere; an unknown name is refused."""

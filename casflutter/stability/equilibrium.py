@@ -31,10 +31,11 @@ Route 1+2+3: the eigenvalue about the equilibrium at theta. Exact: re-solve the
 equilibrium at theta and re-linearise (:func:`route3_eigen`). First order
 (:func:`route3_sensitivity`): the route-2 derivative at the frozen equilibrium plus the
 derivative along the equilibrium tangent (dw, dx)/dtheta_k, ``-y^H dS p / (y^H (S' - I) p)``
-with y, p the left and right eigenvectors of S(lam) - lam I. ``dS`` is a *directional
-central finite difference* of the Schur matrix along the tangent (operators re-linearised
-at z +- eps t, no re-solve): its error is measured against finite differences of the exact
-route in tests/test_route3.py and docs/validation.md.
+with y, p the left and right eigenvectors of S(lam) - lam I. ``dS`` is the derivative of
+S(lam) along a *directional central finite difference* of the operators (re-linearised at
+z +- eps t, no re-solve), applied with one forward and one adjoint solve at lam on the
+mean factorisation (no LU per parameter); its error is measured against finite
+differences of the exact route in tests/test_route3.py and docs/validation.md.
 """
 
 from __future__ import annotations
@@ -396,20 +397,53 @@ def _tangent_step(aero, eq, dw, dx, size: float):
     return size / scale
 
 
-def _schur_along(system, basis, flight, aero, eq, lam, dw, du, step):
-    """Central difference of S(lam) along the equilibrium tangent (dw, T du), operators
-    re-linearised at z +- eps t (no re-solve), max|eps t| = ``step``."""
-    T = system.transfer
-    dx = np.asarray(T @ du).ravel()
+def _operators_along(aero, eq, dw, dx, step):
+    """Central differences of the aero operators along the equilibrium tangent (dw, dx):
+    the operators re-linearised at z +- eps t (no re-solve), max|eps t| = ``step``.
+    Returns (plus, minus, 1 / (2 eps))."""
     eps = _tangent_step(aero, eq, dw, dx, step)
-    Ss = []
-    for sgn in (1.0, -1.0):
-        ops = aero.operators(aero.state_at(eq.mach, eq.steady.w0 + sgn * eps * dw,
-                                           eq.x_if + sgn * eps * dx))
-        sys_ = CoupledSystem(ops, T, backend=system.backend, krylov=system.krylov)
-        b = sys_.blocks(basis.omega, basis.phi, basis.damping, flight)
-        Ss.append(sys_.schur(lam, b))
-    return (Ss[0] - Ss[1]) / (2.0 * eps)
+    plus, minus = (aero.operators(aero.state_at(eq.mach, eq.steady.w0 + sgn * eps * dw,
+                                                eq.x_if + sgn * eps * dx))
+                   for sgn in (1.0, -1.0))
+    return plus, minus, 0.5 / eps
+
+
+def _schur_along(system, basis, flight, aero, eq, lam, p, y, tangents, step):
+    """``y^H dS p`` (one per tangent (dw, du) in ``tangents``) with dS the derivative of
+    S(lam) along the operators' central difference (:func:`_operators_along`).
+
+    With ``R = (A_ff - lam I)^-1``, ``v = R A_fs p`` and the adjoint ``mu = R^H C^T l``,
+    ``l = Phi_if c Mt^-1^T y_s`` (y_s the eta'' rows of y), both solved once with the mean
+    operators' factorisation at lam::
+
+        y^H dS p = y^H dA_ss p - y_s^H d(c Mt^-1) G p - l^H dC v - mu^H (dA_fs p - dA_ff v)
+
+    so a tangent costs two linearisations and no factorisation (the Schur matrix of the
+    re-linearised operators would need one LU each). Returns ((len(tangents),) complex,
+    linearisations)."""
+    ops, T = system.operators, system.transfer
+    blocks = system.blocks(basis.omega, basis.phi, basis.damping, flight)
+    phi = blocks.phi_if
+    m = phi.shape[1]
+    p = np.asarray(p, complex)
+    y_s = np.asarray(y, complex)[m:]
+    q1, q2 = phi @ p[:m], phi @ p[m:]
+    solver = system.resolvent.solver
+    v = solver.solve(lam, ops.B0 @ q1 + ops.B1 @ q2)
+    ell = phi @ (blocks.coupling.T @ y_s)
+    mu = solver.solve(lam, ops.C.T @ ell, trans="H")
+    g_p = phi.T @ (ops.C @ v)
+    out = np.zeros(len(tangents), complex)
+    for k, (dw, du) in enumerate(tangents):
+        plus, minus, h = _operators_along(aero, eq, dw, np.asarray(T @ du).ravel(), step)
+        bp, bm = (CoupledSystem(o, T).blocks(basis.omega, basis.phi, basis.damping, flight)
+                  for o in (plus, minus))
+        d = lambda name: (getattr(plus, name) - getattr(minus, name)) * h  # noqa: E731
+        d_fs_p = d("B0") @ q1 + d("B1") @ q2
+        out[k] = (np.vdot(y, (bp.A_ss - bm.A_ss) @ p) * h
+                  - np.vdot(y_s, ((bp.coupling - bm.coupling) * h) @ g_p)
+                  - np.vdot(ell, d("C") @ v) - np.vdot(mu, d_fs_p - d("A_ff") @ v))
+    return out, 2 * len(tangents)
 
 
 def _left_right(system, blocks, lam, p):
@@ -432,18 +466,18 @@ def _static_part(system, basis, flight, aero, eq, lam, p, y, denom, step, names)
         raise ValueError(f"unknown structure parameter(s) {sorted(unknown)}; "
                          f"known: {all_names}")
     share = np.zeros(len(all_names), complex)
-    n_lin = 0
+    moving = []
     for k, name in enumerate(all_names):
         if name not in wanted:
-            share[k] = np.nan       # two re-linearisations (LUs) per parameter: skipped
-            continue
-        du = eq.d_u_dtheta[:, k]
-        if not np.any(du):
-            continue
-        dS = _schur_along(system, basis, flight, aero, eq, lam, eq.d_w_dtheta[:, k], du,
-                          step)
-        share[k] = -np.vdot(y, dS @ p) / denom
-        n_lin += 2
+            share[k] = np.nan       # two re-linearisations per parameter: skipped
+        elif np.any(eq.d_u_dtheta[:, k]):
+            moving.append(k)
+    if not moving:
+        return share, 0
+    products, n_lin = _schur_along(system, basis, flight, aero, eq, lam, p, y,
+                                   [(eq.d_w_dtheta[:, k], eq.d_u_dtheta[:, k])
+                                    for k in moving], step)
+    share[moving] = -products / denom
     return share, n_lin
 
 
@@ -452,10 +486,10 @@ def route3_sensitivity(mean, *, step: float = 1e-5, names=None):
 
     The route-2 IFT derivative at the frozen equilibrium plus, for each parameter that
     moves the equilibrium (dK/dtheta u != 0), ``-y^H dS p / (y^H (S' - I) p)`` with dS the
-    central difference of the Schur matrix along the IFT tangent (dw, dx)/dtheta scaled
-    to ``step`` (module docstring). ``names``: only these parameters' static parts (each
-    costs two re-linearisations and their factorisations); the others' derivatives are
-    NaN. Returns (EigenSensitivity, info) with ``info`` the static part per parameter
+    derivative of S along the operators' central difference on the IFT tangent
+    (dw, dx)/dtheta scaled to ``step`` (module docstring; one forward and one adjoint
+    solve in all, no factorisation). ``names``: only these parameters' static parts (each
+    costs two re-linearisations); the others' derivatives are NaN. Returns (EigenSensitivity, info) with ``info`` the static part per parameter
     (physical d lam) and the number of linearisations.
     """
     eqm = mean.model
@@ -557,9 +591,9 @@ def _dlam_dspeed(system, blocks, basis, flight, aero, eq, lam, p, y, denom, step
     dS[m:, :m] = Mt_inv @ np.diag(-2.0 * blocks.time_scale * om**2 * dtl)
     dS[m:, m:] = Mt_inv @ np.diag(-2.0 * zeta * om * dtl)
     dq = float(flight.density) * U
-    dS = dS + dq * _schur_along(system, basis, flight, aero, eq, lam, eq.d_w_dq, eq.d_u_dq,
-                                step)
-    return -np.vdot(y, dS @ p) / denom
+    along_q = _schur_along(system, basis, flight, aero, eq, lam, p, y,
+                           [(eq.d_w_dq, eq.d_u_dq)], step)[0][0]
+    return -(np.vdot(y, dS @ p) + dq * along_q) / denom
 
 
 def _eigen_about_equilibrium(mean, theta, basis, fl, eq, lam, p):
