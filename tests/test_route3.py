@@ -130,6 +130,8 @@ def test_static_part_without_a_factorisation_equals_the_relinearised_schur(model
     y, _ = E._left_right(system, blocks, lam, p)
     k = model.structure.index("r2")
     dw, du = eq.d_w_dtheta[:, k], eq.d_u_dtheta[:, k]
+    # the mean's LU at lam (if the cache let it go) is the only factorisation
+    system.resolvent.solver.solve(lam, np.ones(system.operators.n_fluid))
     before = sum(s.counter.factorizations for s in list(linalg._SOLVERS))
     got, n_lin = E._schur_along(system, basis, flight, eqm.aero, eq, lam, p, y, [(dw, du)],
                                 1e-5)
@@ -142,6 +144,49 @@ def test_static_part_without_a_factorisation_equals_the_relinearised_schur(model
         for o in (plus, minus)]
     expected = np.vdot(y, (S[0] - S[1]) @ p) * h
     assert abs(got[0] - expected) <= 1e-7 * abs(expected)
+
+
+def test_first_order_route3_sample_on_the_interface_basis(model, mean3):
+    """resolvent="series" of route 1+2+3 (route 1+2 about the mean equilibrium on its
+    interface basis + the equilibrium's first-order share): its derivative at the mean is
+    the first-order route 3; 2 sigma off in r2 it is much nearer the exact route than
+    route 1+2 about the frozen equilibrium; a sample factors nothing."""
+    from casflutter import linalg
+
+    r3, r2 = ROUTES["3"], ROUTES["2"]
+    k = model.structure.index("r2")
+    th = mean3.theta
+    h = 1e-4 * th[k]
+
+    def at(delta, route=r3, resolvent="series"):
+        t = th.copy()
+        t[k] += delta
+        sol = route.eigen(mean3, t, resolvent=resolvent)
+        assert sol.success, sol.message
+        return sol.eigenvalue_physical
+
+    fd = (at(h) - at(-h)) / (2 * h)
+    sens, _ = r3.sensitivity(mean3, names=["r2"])
+    assert abs(fd - complex(sens.d_real[k], sens.d_imag[k])) <= 1e-5 * abs(fd)
+    mean3.model.system.resolvent.solver.solve(mean3.solution.eigenvalue,
+                                              np.ones(mean3.model.system.operators.n_fluid))
+    before = sum(s.counter.factorizations for s in list(linalg._SOLVERS))
+    at(3e-3 * th[k])
+    assert sum(s.counter.factorizations for s in list(linalg._SOLVERS)) == before
+    # second order in the step (r2 moves the torsion frequency, and with it the lam that
+    # the equilibrium's share was linearised at: 30 % of Im lam at 5 % of r2), while
+    # route 1+2 about the frozen equilibrium is first-order wrong
+    err, err_frozen = [], []
+    for rel in (1e-3, 2e-3):
+        exact = at(rel * th[k], resolvent=None)
+        err.append(abs(at(rel * th[k]) - exact))
+        err_frozen.append(abs(at(rel * th[k], route=r2) - exact))
+    assert 3.0 < err[1] / err[0] < 5.0, err
+    assert 1.6 < err_frozen[1] / err_frozen[0] < 2.4 and err[0] < 0.1 * err_frozen[0]
+    with pytest.raises(RouteNotAvailableError, match="damping samples"):
+        from casflutter.uq.perturbation import context
+        context(model, uncertain_set(model.case), route="3", quantity="flutter",
+                resolvent="series")
 
 
 def test_first_order_route3_for_named_parameters_only(model, mean3):

@@ -84,8 +84,7 @@ def test_interface_basis_route2_equals_assembled_G(model, flight):
 
 def test_route2_monte_carlo_on_the_interface_basis(model, flight, tmp_path):
     """resolvent="series": route 1+2 samples by the mean's series (no LU per sample) agree
-    with the exact route 1+2 within the series error; the store header records it; route
-    1+2+3 (re-linearised at every sample) has no interface basis."""
+    with the exact route 1+2 within the series error; the store header records it."""
     uset = uncertain_set(model.case)
     exact = monte_carlo(model, uset, 12, route="2", flight=flight, seed=5)
     basis = monte_carlo(model, uset, 12, route="2", flight=flight, seed=5, resolvent="series",

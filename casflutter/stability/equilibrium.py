@@ -55,7 +55,8 @@ from casflutter.stability.flutter import EigenSensitivity, eigen_sensitivity
 from casflutter.stability.system import CoupledSystem
 
 __all__ = ["StaticEquilibrium", "EquilibriumModel", "Route3Flutter", "solve_equilibrium",
-           "equilibrium_model", "route3_eigen", "route3_sensitivity", "route3_flutter"]
+           "equilibrium_model", "route3_eigen", "route3_static_share", "route3_sensitivity",
+           "route3_flutter"]
 
 
 @dataclass(frozen=True)
@@ -481,30 +482,36 @@ def _static_part(system, basis, flight, aero, eq, lam, p, y, denom, step, names)
     return share, n_lin
 
 
+def route3_static_share(mean, names=None, *, step: float = 1e-5):
+    """The equilibrium's share of the convective d lam/d theta at the mean (``mean`` a
+    route-3 MeanState): ``-y^H dS_k p / (y^H (S' - I) p)`` along the IFT tangent of each
+    structure parameter in ``names`` (None: all) that moves the equilibrium; 0 for those
+    that do not, NaN for those not asked. Returns ((n_theta,) complex, linearisations)."""
+    eqm = mean.model
+    system, flight, sol = eqm.system, mean.flight, mean.solution
+    blocks = system.blocks(mean.basis.omega, mean.basis.phi, mean.basis.damping, flight)
+    y, denom = _left_right(system, blocks, sol.eigenvalue, sol.eigenvector)
+    return _static_part(system, mean.basis, flight, eqm.aero, eqm.equilibrium,
+                        sol.eigenvalue, sol.eigenvector, y, denom, step, names)
+
+
 def route3_sensitivity(mean, *, step: float = 1e-5, names=None):
     """First-order route 1+2+3: d lam/d theta (physical, 1/s) at the mean.
 
     The route-2 IFT derivative at the frozen equilibrium plus, for each parameter that
-    moves the equilibrium (dK/dtheta u != 0), ``-y^H dS p / (y^H (S' - I) p)`` with dS the
-    derivative of S along the operators' central difference on the IFT tangent
-    (dw, dx)/dtheta scaled to ``step`` (module docstring; one forward and one adjoint
-    solve in all, no factorisation). ``names``: only these parameters' static parts (each
-    costs two re-linearisations); the others' derivatives are NaN. Returns (EigenSensitivity, info) with ``info`` the static part per parameter
+    moves the equilibrium (dK/dtheta u != 0), the equilibrium's share
+    (:func:`route3_static_share`: the derivative of S along the operators' central
+    difference on the IFT tangent (dw, dx)/dtheta scaled to ``step``, module docstring;
+    one forward and one adjoint solve in all, no factorisation). ``names``: only these
+    parameters' static parts (each costs two re-linearisations); the others' derivatives
+    are NaN. Returns (EigenSensitivity, info) with ``info`` the static part per parameter
     (physical d lam) and the number of linearisations.
     """
-    eqm = mean.model
-    eq = eqm.equilibrium
-    aero, flight = eqm.aero, mean.flight
-    sol = mean.solution
+    flight = mean.flight
     route2 = eigen_sensitivity(
-        _route2_residual(mean), flight, sol, theta=mean.theta)
-    lam, p = sol.eigenvalue, sol.eigenvector
-    system = eqm.system
-    blocks = system.blocks(mean.basis.omega, mean.basis.phi, mean.basis.damping, flight)
-    y, denom = _left_right(system, blocks, lam, p)
-    static, n_lin = _static_part(system, mean.basis, flight, aero, eq, lam, p, y, denom,
-                                 step, names)
-    d = static * (flight.speed / system.ref_length)
+        _route2_residual(mean), flight, mean.solution, theta=mean.theta)
+    static, n_lin = route3_static_share(mean, names, step=step)
+    d = static * (flight.speed / mean.model.system.ref_length)
     sens = EigenSensitivity(eigenvalue=route2.eigenvalue, names=route2.names,
                             d_real=route2.d_real + d.real, d_imag=route2.d_imag + d.imag)
     return sens, {"static_real": d.real, "static_imag": d.imag, "route2_real": route2.d_real,

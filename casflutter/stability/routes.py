@@ -26,6 +26,7 @@ this module sits below the API and must not import it, nor anything in ``uq``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -198,13 +199,6 @@ class _Route3(Route):
                 "route 1+2+3: the static equilibrium does not carry the far-field vortex "
                 "circulation (use farfield_vortex: false, or route 1 or 2)")
 
-    def check_resolvent(self, resolvent: str | None) -> None:
-        """Only the exact resolvent: the operators are re-linearised at every sample."""
-        super().check_resolvent(resolvent)
-        if resolvent == "series":
-            raise RouteNotAvailableError("route 1+2+3 re-linearises at every sample: it has "
-                                         "no interface basis (resolvent)")
-
     def mean_state(self, model, flight=None, *, theta=None, **kwargs) -> MeanState:
         """Mean solution about the static aeroelastic equilibrium at the mean theta (the
         route-2 eigenproblem of the re-linearised model; ``mean.equilibrium`` holds it).
@@ -233,14 +227,36 @@ class _Route3(Route):
 
     def eigen(self, mean: MeanState, theta=None, *, basis=None, tol: float = 1e-12,
               maxiter: int = 30, on_failure: str = "return", resolvent: str | None = None):
-        """Exact route 1+2+3 at theta: equilibrium re-solved and re-linearised (the
-        resolvent is always the exact one of the re-linearised operators)."""
-        from casflutter.stability.equilibrium import route3_eigen
+        """Route 1+2+3 at theta.
+
+        Default ("exact"): the equilibrium re-solved at theta and re-linearised, the exact
+        resolvent of the re-linearised operators. ``resolvent`` "series": first order in
+        the equilibrium -- route 1+2 about the *mean* equilibrium on its interface basis
+        (modes at theta, no factorisation) plus the equilibrium's share
+        ``sum_k s_k (theta_k - theta0_k)`` (:func:`route3_static_share`, computed once per
+        parameter that differs from the mean and kept on ``mean``: two linearisations
+        each, no factorisation). The eigenvector is the route-1+2 one.
+        """
+        from casflutter.stability.equilibrium import route3_eigen, route3_static_share
 
         if basis is not None:
             raise ValueError("route 1+2+3 computes the modes at theta itself")
         self.check_resolvent(resolvent)
-        return route3_eigen(mean, theta, tol=tol, maxiter=maxiter, on_failure=on_failure)
+        if resolvent != "series":
+            return route3_eigen(mean, theta, tol=tol, maxiter=maxiter, on_failure=on_failure)
+        theta = mean.theta if theta is None else np.asarray(theta, float)
+        sol = ROUTES["2"].eigen(mean, theta, tol=tol, maxiter=maxiter, on_failure=on_failure,
+                                resolvent="series")
+        names = list(mean.model.structure.names)
+        moved = np.flatnonzero(theta != mean.theta)
+        shares = mean._residuals.setdefault(("3", "static share"), {})
+        missing = [names[k] for k in moved if names[k] not in shares]
+        if missing:
+            share = route3_static_share(mean, missing)[0]
+            shares.update({n: complex(share[names.index(n)]) for n in missing})
+        shift = sum(shares[names[k]] * (theta[k] - mean.theta[k]) for k in moved)
+        return dataclasses.replace(sol, eigenvalue=complex(sol.eigenvalue + shift),
+                                   method=f"{sol.method} + first-order equilibrium")
 
     def residual(self, mean: MeanState, resolvent: str | None = None) -> SchurResidual:
         raise RouteNotAvailableError(

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from casflutter.stability.flutter import eigen_sensitivity, solve_flutter
-from casflutter.stability.routes import get_route
+from casflutter.stability.routes import RouteNotAvailableError, get_route
 from casflutter.uq.adapt import StructureMap
 from casflutter.uq.linearised import first_order_moments, gaussian_pdf
 
@@ -97,7 +97,8 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
     """Build the shared state: mean solution of structural ``mode`` (1-based) at the
     flight condition (default the case's), the route, and for "flutter" the mean Hopf
     point (from the mean eigen-solution). ``resolvent`` "series" evaluates route 1+2
-    damping samples on the interface basis (:meth:`Route.eigen`).
+    damping samples on the interface basis, route 1+2+3 ones first order in the
+    equilibrium about it (:meth:`Route.eigen`).
 
     ``start`` = (lam convective, p (2m,)) starts the mean solve there instead of from the
     mode's in-vacuo guess: past a frequency veering the in-vacuo guess of a mode can reach
@@ -108,6 +109,10 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
         raise ValueError(f"unknown quantity {quantity!r}; choose from {QUANTITIES}")
     r = get_route(route, model)
     r.check_resolvent(resolvent)             # before the mean solve, not at the first sample
+    if quantity == "flutter" and r.name == "3" and resolvent == "series":
+        raise RouteNotAvailableError(
+            "resolvent 'series' of route 1+2+3 (first order in the equilibrium) is for "
+            "damping samples: its flutter samples re-solve the equilibrium at every step")
     smap = StructureMap(model.structure, uset)
     mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms,
                         start=start)
