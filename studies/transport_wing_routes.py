@@ -14,10 +14,10 @@ SC(2)-0714 section, its weight at 1 g in the static equilibrium).
    of the flutter-mode damping to rho, E, G by routes 1, 1+2, 1+2+3 (first order; route 3
    through the equilibrium's implicit-function tangent).
 4. For E and for rho, one at a time: N-sample Monte Carlo per route on one shared seeded
-   design (routes 1 and 1+2 per sample on the interface basis; route 1+2+3 on a degree-3
-   polynomial chaos of the *exact* route -- equilibrium re-solved and re-linearised -- fitted
-   on 8 Sobol' points, its leave-one-out error reported); histograms and route
-   correlations.
+   design (route 1 by the mean's series; route 1+2 on the interface basis; route 1+2+3
+   first order in the equilibrium about that basis, no LU per sample); histograms and
+   route correlations; at the mean -+ 2 sigma, the first-order route 1+2+3 against the
+   exact one (equilibrium re-solved and re-linearised).
 5. Mode variation (frequency, tip leading-edge bending, tip torsion) vs each parameter
    over +-3 sigma, and the static shape (heave and twist along the span) at the
    evaluation altitude.
@@ -52,8 +52,7 @@ from casflutter.structure.modes import mode_variation  # noqa: E402
 from casflutter.uq.adapt import uncertain_set  # noqa: E402
 from casflutter.uq.montecarlo import monte_carlo  # noqa: E402
 from casflutter.uq.parameters import UncertainSet  # noqa: E402
-from casflutter.uq.pce import PolynomialChaos, polynomial_chaos  # noqa: E402
-from casflutter.uq.perturbation import perturbation  # noqa: E402
+from casflutter.uq.perturbation import context, perturbation  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LABEL = {"1": "route 1", "2": "route 1+2", "3": "route 1+2+3"}
@@ -185,9 +184,20 @@ def main(argv=None):
     start = tuple(from_jsonable(ck.part("start", start_part)))
     model.system.resolvent.solver.clear()
 
+    # the two mean solutions at the evaluation altitude (jig shape: routes 1 and 1+2; the
+    # equilibrium: route 1+2+3), each solved once for every part that needs it
+    contexts = {}
+
+    def ctx_for(route, us=None, resolvent=None):
+        key = "3" if route == "3" else "2"
+        if key not in contexts:
+            contexts[key] = context(model, uset, route=key, flight=flight, mode=mode,
+                                    start=start)
+        return contexts[key].sharing_mean(uset=us, route=route, resolvent=resolvent)
+
     def flutter3_part():
         r3 = get_route("3", model)
-        mean = r3.mean_state(model, flight, mode=j0, start=start)
+        mean = ctx_for("3").mean
         fp = r3.flutter(mean, parameter="altitude", value=onset["altitude_km"],
                         sensitivities=True, names=uset.names)
         return {"altitude_km": fp.value, "success": fp.success, "message": fp.message,
@@ -204,7 +214,7 @@ def main(argv=None):
         res = {}
         for r in ROUTES:
             p = perturbation(model, uset, quantity="damping", route=r, flight=flight,
-                             mode=mode, start=start)
+                             mode=mode, ctx=ctx_for(r))
             res[r] = {"value": p.value, "gradient": p.gradient.tolist(),
                       "normalised": p.normalised.tolist(), "std": p.std}
         return res
@@ -216,24 +226,37 @@ def main(argv=None):
         def compute():
             us = single(uset, name)
             res = {}
-            for r in ("1", "2"):
-                # route 1+2 on the interface basis: the mean's series, no LU per sample
+            for r in ROUTES:
+                # on the interface basis: the mean's series, no LU per sample; route 1+2+3
+                # first order in the equilibrium about it (its share from one forward and
+                # one adjoint solve), checked against the exact route in the next part
+                resolvent = None if r == "1" else "series"
                 mc = monte_carlo(model, us, args.samples, route=r, quantity="damping",
-                                 seed=seed, flight=flight, mode=mode, start=start,
-                                 resolvent="series" if r == "2" else None)
+                                 seed=seed, flight=flight, mode=mode, resolvent=resolvent,
+                                 ctx=ctx_for(r, us, resolvent))
                 res[r] = {"values": mc.values.tolist(), "theta": mc.theta[:, 0].tolist(),
-                          "per_sample_s": mc.per_sample_s, "failed": mc.n_failed}
-            pce = polynomial_chaos(model, us, 3, route="3", quantity="damping", seed=seed,
-                                   flight=flight, mode=mode, start=start)
-            surrogate = PolynomialChaos(us.mean, us.std, 3)
-            surrogate.coefficients = np.asarray(pce.coefficients)
-            theta = np.asarray(res["1"]["theta"])[:, None]
-            res["3"] = {"values": np.asarray(surrogate(theta)).ravel().tolist(),
-                        "pce": pce.to_dict(), "per_sample_s": pce.elapsed_s / pce.n_train}
+                          "per_sample_s": mc.per_sample_s, "failed": mc.n_failed,
+                          "elapsed_s": mc.elapsed_s}
             return res
         return compute
 
     mcs = {name: ck.part(f"montecarlo_{name}", mc_part(name)) for name in ("E", "rho")}
+
+    # the first-order route 1+2+3 samples against the exact route (equilibrium re-solved,
+    # re-linearised) at the mean +- 2 sigma of each parameter
+    def check_part(name):
+        def compute():
+            us = single(uset, name)
+            theta = us.mean[0] + np.array([-2.0, 2.0]) * us.std[0]
+            rows = {}
+            for r, resolvent in (("1", None), ("2", "series"), ("3", "series"), ("3", None)):
+                ctx = ctx_for(r, us, resolvent)
+                key = "3 exact" if (r, resolvent) == ("3", None) else r
+                rows[key] = [ctx.evaluate(np.array([t]))[0] for t in theta]
+            return {"theta": theta.tolist(), "damping": rows}
+        return compute
+
+    checks = {name: ck.part(f"route3_check_{name}", check_part(name)) for name in ("E", "rho")}
 
     # 5. mode variation and static shape ------------------------------------------------------
     variation = {}
@@ -353,9 +376,19 @@ def main(argv=None):
             v = np.asarray(res[r]["values"], float)
             lines.append(f"| {name} | {LABEL[r]} | {np.nanmean(v):+.5f} | "
                          f"{np.nanstd(v, ddof=1):.4g} | {corr(v, res['3']['values']):+.4f} |")
-        p = res["3"]["pce"]
-        lines.append(f"| {name} | (route 1+2+3 surrogate: {p['n_train']} exact evaluations, "
-                     f"leave-one-out RMS {p['loo_rms']:.2g}) | | | |")
+    lines += ["", "Per-sample cost (s): " + "; ".join(
+        f"{name}: " + ", ".join(f"{LABEL[r]} {res[r]['per_sample_s']:.3g}" for r in ROUTES)
+        for name, res in mcs.items()), "",
+        "## Route 1+2+3 first order in the equilibrium against the exact route", "",
+        "Re lam [1/s] at the mean -+ 2 sigma of one parameter (the exact route re-solves the "
+        "equilibrium and re-linearises):", "",
+        "| parameter | theta | route 1 | route 1+2 | route 1+2+3 first order | "
+        "route 1+2+3 exact |", "|---|---|---|---|---|---|"]
+    for name, c in checks.items():
+        for j, t in enumerate(c["theta"]):
+            d = c["damping"]
+            lines.append(f"| {name} | {t:.6g} | " + " | ".join(
+                f"{d[key][j]:+.6f}" for key in ("1", "2", "3", "3 exact")) + " |")
     lines += ["", "## Figures", ""] + [f"![{f.stem}]({f.name})" for f in files]
     lines += ["", "Run time per part (s): " + ", ".join(
         f"{k} {v:.0f}" for k, v in ck.data.get("timing_s", {}).items())]

@@ -183,10 +183,13 @@ def test_first_order_route3_sample_on_the_interface_basis(model, mean3):
         err_frozen.append(abs(at(rel * th[k], route=r2) - exact))
     assert 3.0 < err[1] / err[0] < 5.0, err
     assert 1.6 < err_frozen[1] / err_frozen[0] < 2.4 and err[0] < 0.1 * err_frozen[0]
+    from casflutter.uq.perturbation import context
+
     with pytest.raises(RouteNotAvailableError, match="damping samples"):
-        from casflutter.uq.perturbation import context
         context(model, uncertain_set(model.case), route="3", quantity="flutter",
                 resolvent="series")
+    with pytest.raises(ValueError, match="cannot share"):
+        context(model, uncertain_set(model.case), route="2").sharing_mean(route="3")
 
 
 def test_first_order_route3_for_named_parameters_only(model, mean3):

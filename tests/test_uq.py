@@ -105,6 +105,26 @@ def test_route2_monte_carlo_on_the_interface_basis(model, flight, tmp_path):
         context(model, uset, route="2", flight=flight, resolvent="taylor")
 
 
+def test_context_sharing_the_mean(model, flight, two_params):
+    """sharing_mean: another route (1 <-> 1+2), resolvent and uncertain subset on the same
+    mean solution give the numbers of a context built afresh."""
+    ctx2 = context(model, two_params, route="2", flight=flight)
+    one = UncertainSet((two_params["GJ"],))
+    theta = one.mean * 1.03
+    shared = ctx2.sharing_mean(uset=one, route="1")
+    assert shared.mean is ctx2.mean
+    fresh = context(model, one, route="1", flight=flight)
+    assert shared.evaluate(theta)[0] == pytest.approx(fresh.evaluate(theta)[0], rel=1e-10)
+    series = ctx2.sharing_mean(uset=one, resolvent="series").evaluate(theta)[0]
+    assert series == pytest.approx(context(model, one, route="2", flight=flight,
+                                           resolvent="series").evaluate(theta)[0], rel=1e-10)
+    with pytest.raises(ValueError, match="mean parameters differ"):
+        ctx2.sharing_mean(uset=UncertainSet((Normal("GJ", 1.1 * two_params["GJ"].mean,
+                                                    1.0),)))
+    with pytest.raises(RouteNotAvailableError):
+        ctx2.sharing_mean(route="3")     # strip theory: no route 1+2+3 at all
+
+
 def _fd(ctx, theta, i, h):
     tp, tm = theta.copy(), theta.copy()
     tp[i] += h

@@ -17,6 +17,7 @@ study plots them). The first-order mean is the value at the mean, the standard d
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -66,6 +67,25 @@ class UQContext:
 
     def residual(self):
         return self.route.residual(self.mean, self.resolvent)
+
+    def sharing_mean(self, *, uset=None, route=None, resolvent=None) -> "UQContext":
+        """A damping context on this one's mean solution (no new mean solve) for another
+        uncertain set (same mean parameters), route and resolvent: routes 1 and 1+2 share
+        the jig-shape mean, route 1+2+3 has its own (the mean equilibrium's)."""
+        if self.quantity != "damping":
+            raise ValueError("sharing_mean: damping contexts only (a flutter context "
+                             "holds its route's flutter point)")
+        r = self.route if route is None else get_route(route, self.model)
+        if (r.name == "3") != (self.route.name == "3"):
+            raise ValueError(f"sharing_mean: route {r.label} cannot share the mean of route "
+                             f"{self.route.label} (route 1+2+3's is about the equilibrium)")
+        r.check_resolvent(resolvent)
+        us = self.uset if uset is None else uset
+        smap = self.smap if uset is None else StructureMap(self.model.structure, us)
+        if not np.array_equal(smap.base, self.smap.base):
+            raise ValueError("sharing_mean: the uncertain set's mean parameters differ from "
+                             "the context's")
+        return dataclasses.replace(self, uset=us, route=r, smap=smap, resolvent=resolvent)
 
     def evaluate(self, theta, *, tol: float = 1e-12):
         """(value, converged, residual, message, frequency rad/s) at set vector theta."""
