@@ -9,7 +9,8 @@ SC(2)-0714 section, its weight at 1 g in the static equilibrium).
    flutter mode's damping about it: the exact eigenvalue about the equilibrium re-solved
    at every altitude (symbols) and series tracks about an equilibrium refreshed every few
    altitudes (lines that jump at each refresh), beside the jig-shape track; the route 1+2+3
-   flutter altitude (secant on the altitude, equilibrium re-solved at each step).
+   flutter altitude (secant on the altitude from the bracket of those exact eigenvalues,
+   equilibrium re-solved at each step; none without a change of sign).
 3. At the evaluation altitude (2 % on the unstable side of the onset): the sensitivities
    of the flutter-mode damping to rho, E, G by routes 1, 1+2, 1+2+3 (first order; route 3
    through the equilibrium's implicit-function tangent).
@@ -196,9 +197,25 @@ def main(argv=None):
         return contexts[key].sharing_mean(uset=us, route=route, resolvent=resolvent)
 
     def flutter3_part():
+        # part 2's exact eigenvalue about the equilibrium at every altitude is route 3's
+        # damping curve: the secant starts inside its bracket, and without one there is no
+        # route-1+2+3 onset in the sweep (each secant step is an equilibrium and an exact
+        # eigen solve; walking out of the envelope would cost an hour on the tiny grid)
+        ok = [r for r in static["rows"] if r["eigen_converged"]]
+        pairs = [(a, b) for a, b in zip(ok, ok[1:])
+                 if np.sign(a["damping"]) != np.sign(b["damping"])]
+        if not pairs:
+            damping = [r["damping"] for r in ok]
+            return {"altitude_km": None, "success": False,
+                    "message": f"no change of sign of Re lam about the equilibrium over "
+                               f"{ok[0]['altitude_km']:g}..{ok[-1]['altitude_km']:g} km "
+                               f"(from {min(damping):+.4f} to {max(damping):+.4f} 1/s)"}
+        a, b = max(pairs, key=lambda ab: ab[0]["altitude_km"])
+        value = a["altitude_km"] + (b["altitude_km"] - a["altitude_km"]) * a["damping"] / (
+            a["damping"] - b["damping"])
         r3 = get_route("3", model)
         mean = ctx_for("3").mean
-        fp = r3.flutter(mean, parameter="altitude", value=onset["altitude_km"],
+        fp = r3.flutter(mean, parameter="altitude", value=value,
                         sensitivities=True, names=uset.names)
         return {"altitude_km": fp.value, "success": fp.success, "message": fp.message,
                 "frequency": fp.frequency, "iterations": fp.iterations,
@@ -350,11 +367,12 @@ def main(argv=None):
              "## Flutter onset", "",
              f"- jig-shape flow (routes 1, 1+2): mode {mode} {onset['unstable']}, altitude "
              f"{onset['altitude_km']:.4f} km, {onset['frequency'] / 2 / np.pi:.3f} Hz",
-             f"- static equilibrium re-solved (route 1+2+3): altitude "
-             f"{flutter3['altitude_km']:.4f} km ({flutter3['message']}, "
-             f"{flutter3['iterations']} secant steps); tip deflection "
-             f"{flutter3['tip_deflection_m']:.4f} m, tip twist "
-             f"{flutter3['tip_twist_deg']:+.4f} deg", "",
+             "- static equilibrium re-solved (route 1+2+3): " + (
+                 f"no onset: {flutter3['message']}" if flutter3["altitude_km"] is None else
+                 f"altitude {flutter3['altitude_km']:.4f} km ({flutter3['message']}, "
+                 f"{flutter3['iterations']} secant steps); tip deflection "
+                 f"{flutter3['tip_deflection_m']:.4f} m, tip twist "
+                 f"{flutter3['tip_twist_deg']:+.4f} deg"), "",
              "## Static equilibrium vs altitude", "",
              "| altitude [km] | tip deflection [m] | tip twist [deg] | lift [N] | Re lam |",
              "|---|---|---|---|---|"]
