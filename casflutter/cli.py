@@ -479,7 +479,7 @@ def _uq_run(args, case, method, route_arg, client):
     from casflutter.uq.adapt import uncertain_set
     from casflutter.uq.interval import interval
     from casflutter.uq.montecarlo import monte_carlo
-    from casflutter.uq.perturbation import perturbation
+    from casflutter.uq.perturbation import context, perturbation
     from casflutter.uq.progress import ProgressReporter
 
     settings = case.analyses.uq
@@ -531,6 +531,9 @@ def _uq_run(args, case, method, route_arg, client):
 
     routes = ["1", "2", "3"] if route_arg == "all" else [route_arg]
     status = 0
+    # one mean solve for routes 1 and 1+2 (the jig shape) and one for 1+2+3 (the
+    # equilibrium), each shared by the damping and flutter analyses
+    means = {}
     for route in routes:
         if route == "3":
             try:
@@ -548,9 +551,13 @@ def _uq_run(args, case, method, route_arg, client):
         print(f"--- route {label} ---")
         if method == "perturbation":
             for quantity in ("damping", "flutter"):
+                kind = "3" if route == "3" else "1, 2"
                 try:
+                    ctx = context(model, uset, route=route, quantity=quantity, flight=flight,
+                                  mode=onset.mode, start=start, mean=means.get(kind))
+                    means[kind] = ctx.mean
                     result = perturbation(model, uset, quantity=quantity, route=route,
-                                          flight=flight, mode=onset.mode, start=start)
+                                          ctx=ctx)
                 except RouteNotAvailableError as exc:
                     print(f"route 1+2+3 {quantity}: not available: {exc}")
                     continue

@@ -123,6 +123,15 @@ def test_context_sharing_the_mean(model, flight, two_params):
                                                     1.0),)))
     with pytest.raises(RouteNotAvailableError):
         ctx2.sharing_mean(route="3")     # strip theory: no route 1+2+3 at all
+    # context(mean=): a flutter context on the damping context's mean (what the CLI does)
+    fl = context(model, two_params, route="1", quantity="flutter", flight=flight,
+                 mean=ctx2.mean)
+    assert fl.mean is ctx2.mean
+    assert fl.flutter.value == pytest.approx(context(
+        model, two_params, route="1", quantity="flutter", flight=flight).flutter.value,
+        rel=1e-10)
+    with pytest.raises(ValueError, match="not route 1's for mode 3"):
+        context(model, two_params, route="1", flight=flight, mode=3, mean=ctx2.mean)
 
 
 def _fd(ctx, theta, i, h):

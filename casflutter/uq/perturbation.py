@@ -113,7 +113,7 @@ class UQContext:
 
 def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
             mode: int = 2, terms: int = 4, resolvent: str | None = None,
-            start=None) -> UQContext:
+            start=None, mean=None) -> UQContext:
     """Build the shared state: mean solution of structural ``mode`` (1-based) at the
     flight condition (default the case's), the route, and for "flutter" the mean Hopf
     point (from the mean eigen-solution). ``resolvent`` "series" evaluates route 1+2
@@ -123,7 +123,9 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
     ``start`` = (lam convective, p (2m,)) starts the mean solve there instead of from the
     mode's in-vacuo guess: past a frequency veering the in-vacuo guess of a mode can reach
     another branch than the one a track followed under that number
-    (:func:`casflutter.api.tracked_start` gives the track's).
+    (:func:`casflutter.api.tracked_start` gives the track's). ``mean``: the MeanState of
+    an earlier context at the same flight condition and mode (routes 1 and 1+2 share one;
+    route 1+2+3 needs its own, about the equilibrium), reused instead of a new mean solve.
     """
     if quantity not in QUANTITIES:
         raise ValueError(f"unknown quantity {quantity!r}; choose from {QUANTITIES}")
@@ -134,8 +136,14 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
             "resolvent 'series' of route 1+2+3 (first order in the equilibrium) is for "
             "damping samples: its flutter samples re-solve the equilibrium at every step")
     smap = StructureMap(model.structure, uset)
-    mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms,
-                        start=start)
+    if mean is None:
+        mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms,
+                            start=start)
+    elif (r.name == "3") != (mean.equilibrium is not None) or not np.array_equal(
+            mean.theta, smap.base) or mean.mode != mode - 1:
+        raise ValueError(f"context: the given mean (mode {mean.mode + 1}"
+                         f"{', about an equilibrium' if mean.equilibrium is not None else ''}"
+                         f") is not route {r.label}'s for mode {mode} at these parameters")
     ctx = UQContext(model=model, uset=uset, route=r, quantity=quantity, mean=mean,
                     smap=smap, parameter=flutter_parameter(model), resolvent=resolvent,
                     start=start)
