@@ -175,3 +175,24 @@ def test_quick_scaling_benchmark_workers(tmp_path):
                 p["runs"]["serial"]["cpu_in_probe_loops"] / r["cpu_in_probe_loops"])
         assert r["probe_t_1"] > 0
         assert r["steal_fraction"] is None or 0 <= r["steal_fraction"] < 1
+
+
+@pytest.mark.slow
+def test_route3_benchmark_record(tmp_path):
+    """One sample on the micro transport wing: the first-order route 3 needs no LU, its
+    share equals the re-linearised baseline, and the counting patch is undone."""
+    from casflutter import linalg
+
+    factorize = linalg.factorize
+    spec = importlib.util.spec_from_file_location(
+        "bench_route3", Path(__file__).resolve().parents[1] / "benchmarks" / "route3.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "route3.json"
+    module.main(["--samples", "1", "--out", str(out)])
+    record = json.loads(out.read_text())
+    assert linalg.factorize is factorize
+    per = record["per_sample"]
+    assert per["route 1+2+3 first order"]["lu"] == 0 < per["route 1+2+3 exact"]["lu"]
+    assert record["setup"]["share adjoint"]["lu"] == 0
+    assert record["setup"]["share max relative difference"] < 1e-6

@@ -237,7 +237,7 @@ class _Route3(Route):
         parameter that differs from the mean and kept on ``mean``: two linearisations
         each, no factorisation). The eigenvector is the route-1+2 one.
         """
-        from casflutter.stability.equilibrium import route3_eigen, route3_static_share
+        from casflutter.stability.equilibrium import route3_eigen
 
         if basis is not None:
             raise ValueError("route 1+2+3 computes the modes at theta itself")
@@ -249,14 +249,24 @@ class _Route3(Route):
                                 resolvent="series")
         names = list(mean.model.structure.names)
         moved = np.flatnonzero(theta != mean.theta)
-        shares = mean._residuals.setdefault(("3", "static share"), {})
-        missing = [names[k] for k in moved if names[k] not in shares]
-        if missing:
-            share = route3_static_share(mean, missing)[0]
-            shares.update({n: complex(share[names.index(n)]) for n in missing})
+        shares = self.static_shares(mean, [names[k] for k in moved])
         shift = sum(shares[names[k]] * (theta[k] - mean.theta[k]) for k in moved)
         return dataclasses.replace(sol, eigenvalue=complex(sol.eigenvalue + shift),
                                    method=f"{sol.method} + first-order equilibrium")
+
+    def static_shares(self, mean: MeanState, names) -> dict:
+        """The equilibrium's share of the convective d lam/d theta per structure parameter
+        name (:func:`route3_static_share`), computed for the names not yet kept on
+        ``mean`` (two linearisations each)."""
+        from casflutter.stability.equilibrium import route3_static_share
+
+        shares = mean._residuals.setdefault(("3", "static share"), {})
+        missing = [n for n in names if n not in shares]
+        if missing:
+            share = route3_static_share(mean, missing)[0]
+            all_names = list(mean.model.structure.names)
+            shares.update({n: complex(share[all_names.index(n)]) for n in missing})
+        return shares
 
     def residual(self, mean: MeanState, resolvent: str | None = None) -> SchurResidual:
         raise RouteNotAvailableError(

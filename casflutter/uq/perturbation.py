@@ -65,6 +65,12 @@ class UQContext:
     #: (lam convective, p) the mean solve started from (None: the in-vacuo guess)
     start: tuple | None = None
 
+    def __post_init__(self):
+        if self.route.name == "3" and self.resolvent == "series":
+            # the equilibrium's first-order share belongs to the mean, like its series:
+            # solved here, not in the first sample
+            self.route.static_shares(self.mean, self.smap.names)
+
     def residual(self):
         return self.route.residual(self.mean, self.resolvent)
 
