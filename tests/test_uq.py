@@ -132,6 +132,8 @@ def test_context_sharing_the_mean(model, flight, two_params):
         rel=1e-10)
     with pytest.raises(ValueError, match="not route 1's for mode 3"):
         context(model, two_params, route="1", flight=flight, mode=3, mean=ctx2.mean)
+    with pytest.raises(ValueError, match="flight condition"):
+        context(model, two_params, route="1", flight=model.flight, mean=ctx2.mean)
 
 
 def _fd(ctx, theta, i, h):

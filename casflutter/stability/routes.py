@@ -64,6 +64,8 @@ class MeanState:
     mode_map: ModeMap
     equilibrium: object = None
     _residuals: dict = field(default_factory=dict, repr=False)
+    #: route 1+2+3's first-order share of d lam/d theta_k by parameter name
+    _static_shares: dict = field(default_factory=dict, repr=False)
 
     @property
     def eigenvalue_physical(self) -> complex:
@@ -260,7 +262,7 @@ class _Route3(Route):
         ``mean`` (two linearisations each)."""
         from casflutter.stability.equilibrium import route3_static_share
 
-        shares = mean._residuals.setdefault(("3", "static share"), {})
+        shares = mean._static_shares
         missing = [n for n in names if n not in shares]
         if missing:
             share = route3_static_share(mean, missing)[0]

@@ -145,11 +145,13 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
     if mean is None:
         mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms,
                             start=start)
-    elif (r.name == "3") != (mean.equilibrium is not None) or not np.array_equal(
-            mean.theta, smap.base) or mean.mode != mode - 1:
+    elif ((r.name == "3") != (mean.equilibrium is not None)
+          or not np.array_equal(mean.theta, smap.base) or mean.mode != mode - 1
+          or (flight is not None and mean.flight != flight)):
         raise ValueError(f"context: the given mean (mode {mean.mode + 1}"
                          f"{', about an equilibrium' if mean.equilibrium is not None else ''}"
-                         f") is not route {r.label}'s for mode {mode} at these parameters")
+                         f") is not route {r.label}'s for mode {mode} at these parameters "
+                         f"and flight condition")
     ctx = UQContext(model=model, uset=uset, route=r, quantity=quantity, mean=mean,
                     smap=smap, parameter=flutter_parameter(model), resolvent=resolvent,
                     start=start)
