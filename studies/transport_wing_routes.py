@@ -281,13 +281,15 @@ def main(argv=None):
     for name in uset.names:
         i = uset.index(name)
         variation[name] = mode_variation(model.structural, name, np.linspace(lo[i], hi[i], 13))
-    eq_eval = solve_equilibrium(model, flight)
-    heave = np.array([d.kind == "heave" for d in model.aero.interface.dofs])
-    y = np.array([d.y for d in model.aero.interface.dofs])[heave]
-    shape = {"y_m": y.tolist(), "heave_m": eq_eval.x_if[heave].tolist(),
-             "twist_deg": np.degrees(eq_eval.x_if[~heave]).tolist()}
-    ck.data["static_shape"] = shape
-    ck.save()
+    def shape_part():
+        # the route-1+2+3 mean's equilibrium is the one at the evaluation altitude
+        eq_eval = ctx_for("3").mean.equilibrium
+        heave = np.array([d.kind == "heave" for d in model.aero.interface.dofs])
+        y = np.array([d.y for d in model.aero.interface.dofs])[heave]
+        return {"y_m": y.tolist(), "heave_m": eq_eval.x_if[heave].tolist(),
+                "twist_deg": np.degrees(eq_eval.x_if[~heave]).tolist()}
+
+    shape = ck.part("static_shape", shape_part)
 
     # -- figures ---------------------------------------------------------------------------
     import matplotlib.pyplot as plt
