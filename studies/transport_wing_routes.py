@@ -157,6 +157,8 @@ def main(argv=None):
                     i + 1, altitudes.size - 1)]))
                 start = (sol.eigenvalue * fl.speed / nxt.speed, sol.eigenvector)
             rows.append({"altitude_km": float(h), "converged": bool(eq.converged),
+                         "message": eq.message, "newton_steps": int(eq.n_iterations),
+                         "equilibrium_s": float(eq.wall_time),
                          "eigen_converged": bool(sol.success),
                          "tip_deflection_m": eq.tip_deflection,
                          "tip_twist_deg": float(np.degrees(eq.tip_twist)),
