@@ -103,11 +103,13 @@ def euler_wing(spec, structural, *, level=None):
     """The :class:`~casflutter.aero.euler.wing.EulerWing` of an ``euler3d`` aero section on
     ``structural``'s planform; ``level`` overrides the section's grid level (a name or a
     tuple of cell counts, :func:`~casflutter.aero.euler.wing_grid.make_wing_grid`)."""
+    from casflutter.aero.euler.flux import SchemeOptions
     from casflutter.aero.euler.wing import EulerWing
 
+    scheme = SchemeOptions(farfield_blend=spec.farfield_blend) if spec.farfield_blend else None
     return EulerWing(level=spec.level if level is None else level, alpha_deg=spec.alpha_deg,
                      farfield_chords=spec.farfield_chords, backend=spec.backend,
-                     symmetry=spec.symmetry,
+                     symmetry=spec.symmetry, scheme=scheme,
                      cache_dir=None if spec.cache_dir is None else str(spec.cache_dir),
                      **_euler_wing_geometry(spec, structural))
 

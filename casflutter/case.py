@@ -1569,6 +1569,12 @@ class Euler3DSpec(_Spec):
                             choices=("symmetric", "antisymmetric"),
                             desc="motion of the full wing: perturbation mirrored or "
                                  "anti-mirrored at the root plane (steady flow symmetric)")
+    farfield_blend: float = declare("float", default=0.0, ge=0, le=0.1, units="a_inf",
+                                    desc="half-width of a C1 blend of the far field's "
+                                         "inflow/outflow switch in the boundary-normal "
+                                         "velocity (0: sharp; the sharp switch's jump on the "
+                                         "spanwise side stalls the static-equilibrium "
+                                         "Newton, route 1+2+3)")
 
     @classmethod
     def _read_nested(cls, mapping, values, path, ctx):

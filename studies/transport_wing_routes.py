@@ -87,8 +87,11 @@ def main(argv=None):
                                "x".join(map(str, args.cells)))
     base = load_case(args.case)
     case = dataclasses.replace(base, aero=dataclasses.replace(base.aero, level=args.level))
+    # a scheme option away from its default is part of the run (a record of the sharp
+    # far-field switch is not continued with the blended one)
+    blend = {"farfield_blend": case.aero.farfield_blend} if case.aero.farfield_blend else {}
     ck = Checkpoint(out / f"{tag}.json", {"case": case.name, "level": list(np.atleast_1d(
-        level)), "samples": args.samples, "refresh": args.refresh})
+        level)), "samples": args.samples, "refresh": args.refresh, **blend})
     model = build_model(case, aero=lambda s: euler_wing(case.aero, s, level=level))
     uset = uncertain_set(case)
     seed = case.analyses.uq.seed

@@ -47,7 +47,11 @@ class SchemeOptions:
     ``order`` 1 or 2 (MUSCL); ``limiter_eps2`` van Albada epsilon^2 (nondimensional
     primitive units; smooth, so the exact Jacobian exists); ``entropy_fix`` Harten delta as a
     fraction of the Roe sound speed for the acoustic waves and ``entropy_fix_convective`` for
-    the convective waves.
+    the convective waves. ``farfield_blend``: half-width, as a fraction of the free-stream
+    sound speed, of a C1 blend of the far field's upwind entropy and tangential velocity
+    across a tangential boundary-normal velocity (0: the sharp inflow/outflow switch, whose
+    jump stalls a Newton solve where the flow runs along the boundary, as at a 3D grid's
+    spanwise side).
     """
 
     gamma: float = 1.4
@@ -55,10 +59,13 @@ class SchemeOptions:
     limiter_eps2: float = 1e-6
     entropy_fix: float = 0.1
     entropy_fix_convective: float = 0.02
+    farfield_blend: float = 0.0
 
     def key(self) -> tuple:
+        # the blend only when set: the keys (cached steady states) of the sharp switch stay
         return (self.gamma, self.order, self.limiter_eps2, self.entropy_fix,
-                self.entropy_fix_convective)
+                self.entropy_fix_convective) + (
+                    (self.farfield_blend,) if self.farfield_blend else ())
 
 
 def _dot(a, b):
@@ -171,11 +178,13 @@ def mirror(P, Sw, vSw):
     return [rho, *(u[k] - 2.0 * rel * n[k] for k in range(len(u))), p]
 
 
-def riemann_farfield(Pi, Pinf, S, vS, gamma):
+def riemann_farfield(Pi, Pinf, S, vS, gamma, blend: float = 0.0):
     """Boundary state from Riemann invariants (subsonic far field, face normal S outward).
 
     ``R+ = un + 2a/(g-1)`` from the interior, ``R- = un - 2a/(g-1)`` from the free stream;
-    entropy and tangential velocity from the upwind side (interior on outflow).
+    entropy and tangential velocity from the upwind side (interior on outflow). With
+    ``blend`` > 0 they are weighted ``theta`` (interior) and ``1 - theta`` (free stream),
+    ``theta = 1/2 + 3t/4 - t^3/4`` (C1) for ``t = un_b / (blend a_inf)`` in [-1, 1].
     """
     g = gamma
     d = len(S)
@@ -192,11 +201,21 @@ def riemann_farfield(Pi, Pinf, S, vS, gamma):
     rm = un0 - 2.0 * a0 / (g - 1.0)
     unb = 0.5 * (rp + rm)
     ab = 0.25 * (g - 1.0) * (rp - rm)
-    out = unb > 0
-    sb = ca.if_else(out, pi / ri**g, p0 / r0**g)
-    # tangential velocity of the upwind side (the normal part removed)
+    # entropy and tangential velocity (the normal part removed) of either side
     uni_abs, un0_abs = _dot(ui, n), _dot(u0, n)
-    utb = [ca.if_else(out, ui[k] - uni_abs * n[k], u0[k] - un0_abs * n[k]) for k in range(d)]
+    s_in, s_out = pi / ri**g, p0 / r0**g
+    ut_in = [ui[k] - uni_abs * n[k] for k in range(d)]
+    ut_out = [u0[k] - un0_abs * n[k] for k in range(d)]
+    if blend > 0.0:
+        t = unb / (blend * a0)
+        theta = ca.if_else(t >= 1.0, 1.0, ca.if_else(t <= -1.0, 0.0,
+                                                      0.5 + 0.75 * t - 0.25 * t**3))
+        sb = theta * s_in + (1.0 - theta) * s_out
+        utb = [theta * a + (1.0 - theta) * b for a, b in zip(ut_in, ut_out)]
+    else:
+        out = unb > 0
+        sb = ca.if_else(out, s_in, s_out)
+        utb = [ca.if_else(out, a, b) for a, b in zip(ut_in, ut_out)]
     rb = (ab * ab / (g * sb)) ** (1.0 / (g - 1.0))
     pb = rb * ab * ab / g
     unb_abs = unb + vn
@@ -285,7 +304,7 @@ def face_kernel(kind: str, opts: SchemeOptions, flux: FaceFlux | None = None,
         WL = ghost(WR, S, vS)
     elif kind == "farfield":
         WL = Pb
-        WR = riemann_farfield(Pb, Pinf, S, vS, g)
+        WR = riemann_farfield(Pb, Pinf, S, vS, g, opts.farfield_blend)
     else:
         raise ValueError(f"unknown face kind {kind!r}")
     F = ca.densify(ca.vertcat(*flux.flux(WL, WR, S, vS, opts)))
