@@ -139,8 +139,22 @@ def main(argv=None):
         for i, h in enumerate(altitudes):
             if i < len(rows):
                 continue
+            if rows and not rows[-1]["converged"]:
+                break                   # the branch followed from the top has ended
             fl = model.flight.with_parameter("altitude", float(h))
-            eq = solve_equilibrium(model, fl, start=eq)
+            # warm from the altitude above, without the jig-shape restart: where Newton
+            # stalls the branch followed down from the top ends (on the tiny grid below
+            # ~6.2 km, docs/validation.md), and the rest of the sweep is not on it
+            eq = (solve_equilibrium(model, fl) if eq is None else
+                  solve_equilibrium(model, fl, start=eq, restart=False, maxiter=12))
+            if not eq.converged:
+                rows.append({"altitude_km": float(h), "converged": False,
+                             "message": eq.message, "newton_steps": int(eq.n_iterations),
+                             "equilibrium_s": float(eq.wall_time),
+                             "residuals": [eq.fluid_history[-1], eq.structural_history[-1]],
+                             "eigen_converged": False})
+                ck.save()
+                break
             eqm = equilibrium_model(model, eq)
             blocks = eqm.system.blocks(model.basis.omega, model.basis.phi,
                                        model.basis.damping, fl)
@@ -180,6 +194,15 @@ def main(argv=None):
 
     static = ck.part("static", static_part)
 
+    ended = [r for r in static["rows"] if not r["converged"]]
+    # route 1+2+3 at the evaluation altitude needs the equilibrium there on the branch
+    no_route3 = None
+    if ended and ended[0]["altitude_km"] >= onset["evaluate_km"]:
+        no_route3 = (f"the static equilibrium followed down from {altitudes[0]:g} km does not "
+                     f"converge at {ended[0]['altitude_km']:g} km ({ended[0]['message']}), "
+                     f"above the evaluation altitude {onset['evaluate_km']:.3f} km")
+    routes = ROUTES if no_route3 is None else ("1", "2")
+
     # the jig-shape flutter mode at the evaluation altitude, followed alone from the sweep's
     # start: the start of parts 2b-4 (the in-vacuo guess of mode 1 at 1.61 km reaches the
     # mode-2 branch past the bending-torsion veering near 3 km)
@@ -211,10 +234,18 @@ def main(argv=None):
                  if np.sign(a["damping"]) != np.sign(b["damping"])]
         if not pairs:
             damping = [r["damping"] for r in ok]
+            end = (f"; below, no equilibrium on the branch ({ended[0]['altitude_km']:g} km: "
+                   f"{ended[0]['message']})" if ended else "")
             return {"altitude_km": None, "success": False,
                     "message": f"no change of sign of Re lam about the equilibrium over "
                                f"{ok[0]['altitude_km']:g}..{ok[-1]['altitude_km']:g} km "
-                               f"(from {min(damping):+.4f} to {max(damping):+.4f} 1/s)"}
+                               f"(from {min(damping):+.4f} to {max(damping):+.4f} 1/s)"
+                               + end}
+        if no_route3:
+            return {"altitude_km": None, "success": False,
+                    "message": f"Re lam about the equilibrium changes sign between "
+                               f"{pairs[0][0]['altitude_km']:g} and "
+                               f"{pairs[0][1]['altitude_km']:g} km, but {no_route3}"}
         a, b = max(pairs, key=lambda ab: ab[0]["altitude_km"])
         value = a["altitude_km"] + (b["altitude_km"] - a["altitude_km"]) * a["damping"] / (
             a["damping"] - b["damping"])
@@ -234,7 +265,7 @@ def main(argv=None):
     # 3. sensitivities of the damping per route --------------------------------------------
     def sens_part():
         res = {}
-        for r in ROUTES:
+        for r in routes:
             p = perturbation(model, uset, quantity="damping", route=r, flight=flight,
                              mode=mode, ctx=ctx_for(r))
             res[r] = {"value": p.value, "gradient": p.gradient.tolist(),
@@ -248,7 +279,7 @@ def main(argv=None):
         def compute():
             us = single(uset, name)
             res = {}
-            for r in ROUTES:
+            for r in routes:
                 # on the interface basis: the mean's series, no LU per sample; route 1+2+3
                 # first order in the equilibrium about it (its share from one forward and
                 # one adjoint solve), checked against the exact route in the next part
@@ -278,7 +309,8 @@ def main(argv=None):
             return {"theta": theta.tolist(), "damping": rows}
         return compute
 
-    checks = {name: ck.part(f"route3_check_{name}", check_part(name)) for name in ("E", "rho")}
+    checks = ({} if no_route3 else
+              {name: ck.part(f"route3_check_{name}", check_part(name)) for name in ("E", "rho")})
 
     # 5. mode variation and static shape ------------------------------------------------------
     variation = {}
@@ -294,7 +326,7 @@ def main(argv=None):
         return {"y_m": y.tolist(), "heave_m": eq_eval.x_if[heave].tolist(),
                 "twist_deg": np.degrees(eq_eval.x_if[~heave]).tolist()}
 
-    shape = ck.part("static_shape", shape_part)
+    shape = None if no_route3 else ck.part("static_shape", shape_part)
 
     # -- figures ---------------------------------------------------------------------------
     import matplotlib.pyplot as plt
@@ -322,7 +354,7 @@ def main(argv=None):
         ax.grid(alpha=0.3)
     fig.tight_layout()
     save(fig, "track")
-    rows = static["rows"]
+    rows = [r for r in static["rows"] if r["converged"]]
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     h = [r["altitude_km"] for r in rows]
     axes[0].plot(h, [r["tip_deflection_m"] for r in rows], "o-")
@@ -344,22 +376,23 @@ def main(argv=None):
     fig.tight_layout()
     save(fig, "static")
     for name, res in mcs.items():
-        save(plotting.histograms({LABEL[r]: np.asarray(res[r]["values"]) for r in ROUTES},
+        save(plotting.histograms({LABEL[r]: np.asarray(res[r]["values"]) for r in routes},
                                  f"Re lambda [1/s] ({name} uncertain)"), f"hist_{name}")
         save(plotting.route_correlation(np.asarray(res["1"]["values"]),
-                                        np.asarray(res["3"]["values"]), "Re lambda [1/s]"),
-             f"corr13_{name}")
+                                        np.asarray(res[routes[-1]]["values"]),
+                                        "Re lambda [1/s]"), f"corr1{routes[-1]}_{name}")
     for name, v in variation.items():
         save(plotting.mode_variation(v), f"modes_{name}")
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
-    axes[0].plot(shape["y_m"], shape["heave_m"], "o-")
-    axes[0].set(xlabel="span y [m]", ylabel="heave at the elastic axis [m]")
-    axes[1].plot(shape["y_m"], shape["twist_deg"], "o-")
-    axes[1].set(xlabel="span y [m]", ylabel="streamwise twist [deg]")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    save(fig, "shape")
+    if shape is not None:
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
+        axes[0].plot(shape["y_m"], shape["heave_m"], "o-")
+        axes[0].set(xlabel="span y [m]", ylabel="heave at the elastic axis [m]")
+        axes[1].plot(shape["y_m"], shape["twist_deg"], "o-")
+        axes[1].set(xlabel="span y [m]", ylabel="streamwise twist [deg]")
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        fig.tight_layout()
+        save(fig, "shape")
 
     # -- summary ---------------------------------------------------------------------------
     def corr(a, b):
@@ -386,6 +419,11 @@ def main(argv=None):
     lines += [f"| {r['altitude_km']:.2f} | {r['tip_deflection_m']:.4f} | "
               f"{r['tip_twist_deg']:+.4f} | {r['lift_N']:.4g} | {r['damping']:+.5f} |"
               for r in rows]
+    lines += [f"| {r['altitude_km']:.2f} | not converged: {r['message']} ({r['newton_steps']} "
+              f"Newton steps from the altitude above; residuals {r['residuals'][0]:.1e}, "
+              f"{r['residuals'][1]:.1e}) | | | |" for r in ended]
+    if no_route3:
+        lines += ["", f"Route 1+2+3 at the evaluation altitude: not available: {no_route3}."]
     lines += ["", f"## Sensitivities of Re lam (mode {mode}) at "
               f"{onset['evaluate_km']:.3f} km (normalised theta/value d value/d theta)", "",
               "| route | Re lam [1/s] | " + " | ".join(uset.names) + " | first-order std |",
@@ -394,21 +432,23 @@ def main(argv=None):
               + " | ".join(f"{v:+.4f}" for v in s["normalised"]) + f" | {s['std']:.4g} |"
               for r, s in sens.items()]
     lines += ["", f"## Monte Carlo ({args.samples} samples per route, one parameter at a "
-              "time)", "", "| parameter | route | mean | std | corr with route 1+2+3 |",
+              "time)", "", f"| parameter | route | mean | std | corr with {LABEL[routes[-1]]} |",
               "|---|---|---|---|---|"]
     for name, res in mcs.items():
-        for r in ROUTES:
+        for r in routes:
             v = np.asarray(res[r]["values"], float)
             lines.append(f"| {name} | {LABEL[r]} | {np.nanmean(v):+.5f} | "
-                         f"{np.nanstd(v, ddof=1):.4g} | {corr(v, res['3']['values']):+.4f} |")
+                         f"{np.nanstd(v, ddof=1):.4g} | "
+                         f"{corr(v, res[routes[-1]]['values']):+.4f} |")
     lines += ["", "Per-sample cost (s): " + "; ".join(
-        f"{name}: " + ", ".join(f"{LABEL[r]} {res[r]['per_sample_s']:.3g}" for r in ROUTES)
-        for name, res in mcs.items()), "",
-        "## Route 1+2+3 first order in the equilibrium against the exact route", "",
-        "Re lam [1/s] at the mean -+ 2 sigma of one parameter (the exact route re-solves the "
-        "equilibrium and re-linearises):", "",
-        "| parameter | theta | route 1 | route 1+2 | route 1+2+3 first order | "
-        "route 1+2+3 exact |", "|---|---|---|---|---|---|"]
+        f"{name}: " + ", ".join(f"{LABEL[r]} {res[r]['per_sample_s']:.3g}" for r in routes)
+        for name, res in mcs.items())]
+    if checks:
+        lines += ["", "## Route 1+2+3 first order in the equilibrium against the exact route",
+                  "", "Re lam [1/s] at the mean -+ 2 sigma of one parameter (the exact route "
+                  "re-solves the equilibrium and re-linearises):", "",
+                  "| parameter | theta | route 1 | route 1+2 | route 1+2+3 first order | "
+                  "route 1+2+3 exact |", "|---|---|---|---|---|---|"]
     for name, c in checks.items():
         for j, t in enumerate(c["theta"]):
             d = c["damping"]

@@ -84,6 +84,16 @@ def test_ift_derivatives_against_resolved_equilibria(model, eq):
     assert np.all(eq.d_u_dtheta[:, model.structure.index("x_alpha")] == 0.0)
 
 
+def test_warm_start_without_the_jig_restart(model, eq):
+    """restart=False: a warm start that fails is reported, not retried from the jig shape
+    (a study following a branch down in altitude must see where it ends)."""
+    q = 1.5 * eq.dynamic_pressure
+    failed = solve_equilibrium(model, dynamic_pressure=q, start=eq, maxiter=1, restart=False)
+    assert not failed.converged and failed.n_iterations == 1
+    retried = solve_equilibrium(model, dynamic_pressure=q, start=eq, maxiter=1)
+    assert retried.n_iterations > 1      # the jig-shape restart's own steps
+
+
 def _fd_exact(route, mean, k, rel=1e-4):
     """Fourth-order central difference of the exact route's physical eigenvalue."""
     th = mean.theta

@@ -229,7 +229,7 @@ def _dynamic_pressure(flight, dynamic_pressure):
 
 
 def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, start=None,
-                      rtol: float = 1e-12, maxiter: int = 20,
+                      rtol: float = 1e-12, maxiter: int = 20, restart: bool = True,
                       on_failure: str = "return") -> StaticEquilibrium:
     """Newton solve of the static aeroelastic equilibrium (module docstring).
 
@@ -238,7 +238,8 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
     the Mach number of the aerodynamics and q = rho U^2 / 2 unless ``dynamic_pressure``
     (Pa) is given; ``theta`` packed structural parameters (default nominal); ``start`` a
     previous StaticEquilibrium (warm start, same Mach; if Newton fails from it, the solve
-    restarts from the jig shape), else the jig-shape steady flow.
+    restarts from the jig shape unless ``restart`` is False), else the jig-shape steady
+    flow.
     Converged when both scaled residuals (see StaticEquilibrium) are below ``rtol``.
     """
     t0 = time.perf_counter()
@@ -293,7 +294,7 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
     else:
         converged, message = True, "converged" + (
             f" (continuation in q: {n_solves} Newton solves)" if n_solves > 1 else "")
-    if not converged and start is not None:
+    if not converged and start is not None and restart:
         # a warm start that fails (e.g. far from the new theta or q): from the jig shape,
         # with continuation in q
         return solve_equilibrium(model, flight, theta, dynamic_pressure=q, rtol=rtol,
