@@ -142,9 +142,15 @@ def main(argv=None):
             if rows and not rows[-1]["converged"]:
                 break                   # the branch followed from the top has ended
             fl = model.flight.with_parameter("altitude", float(h))
+            if eq is None and rows:
+                # a resumed sweep: the last altitude done again (from the jig shape) as the
+                # warm start, so that the branch is followed on, not restarted here
+                eq = solve_equilibrium(model, model.flight.with_parameter(
+                    "altitude", rows[-1]["altitude_km"]))
+                eq = eq if eq.converged else None
             # warm from the altitude above, without the jig-shape restart: where Newton
-            # stalls the branch followed down from the top ends (on the tiny grid below
-            # ~6.2 km, docs/validation.md), and the rest of the sweep is not on it
+            # stalls, the branch followed down from the top ends (the tiny transport wing's
+            # does, docs/validation.md) and the rest of the sweep is not on it
             eq = (solve_equilibrium(model, fl) if eq is None else
                   solve_equilibrium(model, fl, start=eq, restart=False, maxiter=12))
             if not eq.converged:
