@@ -440,11 +440,12 @@ def _schur_along(system, basis, flight, aero, eq, lam, p, y, tangents, step):
         plus, minus, h = _operators_along(aero, eq, dw, np.asarray(T @ du).ravel(), step)
         bp, bm = (CoupledSystem(o, T).blocks(basis.omega, basis.phi, basis.damping, flight)
                   for o in (plus, minus))
-        d = lambda name: (getattr(plus, name) - getattr(minus, name)) * h  # noqa: E731
-        d_fs_p = d("B0") @ q1 + d("B1") @ q2
+        # products first: no difference of the two (large, sparse) operators is formed
+        d = lambda name, x: (getattr(plus, name) @ x - getattr(minus, name) @ x) * h  # noqa: E731
+        d_fs_p = d("B0", q1) + d("B1", q2)
         out[k] = (np.vdot(y, (bp.A_ss - bm.A_ss) @ p) * h
                   - np.vdot(y_s, ((bp.coupling - bm.coupling) * h) @ g_p)
-                  - np.vdot(ell, d("C") @ v) - np.vdot(mu, d_fs_p - d("A_ff") @ v))
+                  - np.vdot(ell, d("C", v)) - np.vdot(mu, d_fs_p - d("A_ff", v)))
     return out, 2 * len(tangents)
 
 

@@ -115,6 +115,10 @@ class Route:
         if resolvent not in (None, "series", "exact"):
             raise ValueError(f"resolvent: 'series', 'exact' or None, not {resolvent!r}")
 
+    def prepare(self, mean: MeanState, names, resolvent: str | None = None) -> None:
+        """Mean-level work of damping samples in the structure parameters ``names`` (a
+        UQ context calls it once, so that no sample pays for it); none for routes 1, 1+2."""
+
     def mean_state(self, model, flight=None, **kwargs) -> MeanState:
         """The mean solution this route is warm-started from (see :func:`mean_state`)."""
         self.check(model)
@@ -255,6 +259,12 @@ class _Route3(Route):
         shift = sum(shares[names[k]] * (theta[k] - mean.theta[k]) for k in moved)
         return dataclasses.replace(sol, eigenvalue=complex(sol.eigenvalue + shift),
                                    method=f"{sol.method} + first-order equilibrium")
+
+    def prepare(self, mean: MeanState, names, resolvent: str | None = None) -> None:
+        """The first-order samples' equilibrium shares (resolvent "series"), like the mean's
+        series: solved before the first sample."""
+        if resolvent == "series":
+            self.static_shares(mean, names)
 
     def static_shares(self, mean: MeanState, names) -> dict:
         """The equilibrium's share of the convective d lam/d theta per structure parameter

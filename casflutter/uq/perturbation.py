@@ -17,7 +17,6 @@ study plots them). The first-order mean is the value at the mean, the standard d
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -66,10 +65,8 @@ class UQContext:
     start: tuple | None = None
 
     def __post_init__(self):
-        if self.route.name == "3" and self.resolvent == "series":
-            # the equilibrium's first-order share belongs to the mean, like its series:
-            # solved here, not in the first sample
-            self.route.static_shares(self.mean, self.smap.names)
+        if self.quantity == "damping":
+            self.route.prepare(self.mean, self.smap.names, self.resolvent)
 
     def residual(self):
         return self.route.residual(self.mean, self.resolvent)
@@ -81,17 +78,10 @@ class UQContext:
         if self.quantity != "damping":
             raise ValueError("sharing_mean: damping contexts only (a flutter context "
                              "holds its route's flutter point)")
-        r = self.route if route is None else get_route(route, self.model)
-        if (r.name == "3") != (self.route.name == "3"):
-            raise ValueError(f"sharing_mean: route {r.label} cannot share the mean of route "
-                             f"{self.route.label} (route 1+2+3's is about the equilibrium)")
-        r.check_resolvent(resolvent)
-        us = self.uset if uset is None else uset
-        smap = self.smap if uset is None else StructureMap(self.model.structure, us)
-        if not np.array_equal(smap.base, self.smap.base):
-            raise ValueError("sharing_mean: the uncertain set's mean parameters differ from "
-                             "the context's")
-        return dataclasses.replace(self, uset=us, route=r, smap=smap, resolvent=resolvent)
+        return context(self.model, self.uset if uset is None else uset,
+                       route=self.route.name if route is None else route,
+                       flight=self.mean.flight, mode=self.mean.mode + 1,
+                       resolvent=resolvent, start=self.start, mean=self.mean)
 
     def evaluate(self, theta, *, tol: float = 1e-12):
         """(value, converged, residual, message, frequency rad/s) at set vector theta."""
@@ -145,13 +135,8 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
     if mean is None:
         mean = r.mean_state(model, flight, mode=mode - 1, theta=smap.base, terms=terms,
                             start=start)
-    elif ((r.name == "3") != (mean.equilibrium is not None)
-          or not np.array_equal(mean.theta, smap.base) or mean.mode != mode - 1
-          or (flight is not None and mean.flight != flight)):
-        raise ValueError(f"context: the given mean (mode {mean.mode + 1}"
-                         f"{', about an equilibrium' if mean.equilibrium is not None else ''}"
-                         f") is not route {r.label}'s for mode {mode} at these parameters "
-                         f"and flight condition")
+    else:
+        _check_mean(mean, r, smap, mode, flight)
     ctx = UQContext(model=model, uset=uset, route=r, quantity=quantity, mean=mean,
                     smap=smap, parameter=flutter_parameter(model), resolvent=resolvent,
                     start=start)
@@ -166,6 +151,24 @@ def context(model, uset, *, route="2", quantity: str = "damping", flight=None,
                                     mean.solution.eigenvalue, mean.solution.eigenvector,
                                     theta=smap.base, mode=mean.mode, on_failure="raise")
     return ctx
+
+
+def _check_mean(mean, route, smap, mode: int, flight) -> None:
+    """Refuse a given MeanState that is not ``route``'s for ``mode`` (1-based) at the set's
+    mean parameters and ``flight`` (None: any), saying why."""
+    about_eq = mean.equilibrium is not None
+    why = ("route 1+2+3's is about the equilibrium: it cannot share another route's"
+           if (route.name == "3") != about_eq else
+           "the uncertain set's mean parameters differ"
+           if not np.array_equal(mean.theta, smap.base) else
+           f"it is mode {mean.mode + 1}'s" if mean.mode != mode - 1 else
+           "it is at another flight condition"
+           if flight is not None and mean.flight != flight else None)
+    if why:
+        raise ValueError(f"context: the given mean (mode {mean.mode + 1}"
+                         f"{', about an equilibrium' if about_eq else ''}) is not route "
+                         f"{route.label}'s for mode {mode} at these parameters and flight "
+                         f"condition: {why}")
 
 
 @dataclass(frozen=True)
