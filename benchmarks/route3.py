@@ -51,6 +51,7 @@ if str(ROOT) not in sys.path:
 from casflutter import linalg  # noqa: E402
 from casflutter.api import build_model, euler_wing  # noqa: E402
 from casflutter.case import load_case  # noqa: E402
+from casflutter.errors import CaseError  # noqa: E402
 from casflutter.stability import equilibrium as E  # noqa: E402
 from casflutter.uq.adapt import uncertain_set  # noqa: E402
 from casflutter.uq.perturbation import context  # noqa: E402
@@ -127,17 +128,29 @@ def main(argv=None) -> dict:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
+    if args.samples < 1:
+        parser.error(f"--samples: must be >= 1, got {args.samples}")
+    if args.mode < 1:
+        parser.error(f"--mode: must be >= 1 (1-based structural mode), got {args.mode}")
+    if min(args.cells) < 1:
+        parser.error(f"--cells: cell counts must be >= 1, got {args.cells}")
+    try:
+        case = load_case(args.case)
+    except CaseError as exc:
+        parser.error(f"--case: {exc}")
+    modes = getattr(case.structure, "modes", None)
+    if modes is not None and args.mode > modes:
+        parser.error(f"--mode: {args.mode} is beyond the case's {modes} modes")
     level = args.level or tuple(args.cells)
     counts = Counts()
     try:
-        return _run(args, level, counts)
+        return _run(args, case, level, counts)
     finally:
         counts.close()
 
 
-def _run(args, level, counts) -> dict:
+def _run(args, case, level, counts) -> dict:
     t_start = time.perf_counter()
-    case = load_case(args.case)
     case = dataclasses.replace(case, aero=dataclasses.replace(case.aero, cache_dir=None))
     model = build_model(case, aero=lambda s: euler_wing(case.aero, s, level=level))
     uset = uncertain_set(case)

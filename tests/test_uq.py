@@ -357,3 +357,8 @@ def test_monte_carlo_on_a_dask_local_cluster_equals_the_serial_run(model, flight
     assert np.array_equal(serial.theta, dask.theta)
     with pytest.raises(ValueError, match="a Dask scheduler needs .* builder"):
         monte_carlo(model, us, 2, route="1", flight=flight, scheduler="local")
+
+
+def test_a_mode_beyond_the_model_is_a_clear_error(model, flight, two_params):
+    with pytest.raises(ValueError, match="mode: 9 is not one of the model's modes 1..6"):
+        context(model, two_params, route="2", flight=flight, mode=9)

@@ -32,6 +32,8 @@ __all__ = ["solve_eigen", "initial_guess", "METHODS"]
 def initial_guess(blocks, mode: int):
     """In-vacuo guess for structural mode ``mode`` (0-based): (lam0, p0)."""
     m = blocks.phi_if.shape[1]
+    if not 0 <= mode < m:
+        raise ValueError(f"mode: {mode + 1} is not one of the model's modes 1..{m}")
     k_diag = -np.diag(blocks.A_ss[m:, :m])
     lam0 = 1j * np.sqrt(max(k_diag[mode], 1e-30))
     p0 = np.zeros(2 * m, complex)
