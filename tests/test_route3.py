@@ -94,6 +94,33 @@ def test_warm_start_without_the_jig_restart(model, eq):
     assert retried.n_iterations > 1      # the jig-shape restart's own steps
 
 
+def test_continuation_stops_where_the_branch_ends(model, monkeypatch):
+    """A branch that ends at q*: the continuation in q from the jig shape stops within
+    q / 256 of q* after a bounded number of Newton solves and says where it stalled
+    (it crept towards q* in ever smaller steps, each a failed Newton solve: hours on a
+    3D grid). The end is imposed on the real Newton so that only the control is tested."""
+    from casflutter.stability import equilibrium as eqmod
+    q = 1.5 * model.flight.dynamic_pressure
+    q_end = 0.6137 * q
+    L2 = model.aero.semichord ** 2
+    real, calls = eqmod._Newton.solve, []
+
+    def ending(self, w, u, c, **kw):
+        calls.append(c / L2)
+        out = real(self, w, u, c, **kw)
+        if c / L2 > q_end:
+            out = {**out, "converged": False, "message": "no equilibrium (imposed)"}
+        return out
+
+    monkeypatch.setattr(eqmod._Newton, "solve", ending)
+    eq = solve_equilibrium(model, dynamic_pressure=q)
+    assert not eq.converged and "continuation in q stalled at" in eq.message
+    assert "no equilibrium (imposed)" in eq.message
+    stalled = float(eq.message.split("stalled at ")[1].split(" Pa")[0])
+    assert q_end - q / eqmod.CONTINUATION_STEPS < stalled <= q_end
+    assert len(calls) <= 2 * np.log2(eqmod.CONTINUATION_STEPS) + 2
+
+
 def _fd_exact(route, mean, k, rel=1e-4):
     """Fourth-order central difference of the exact route's physical eigenvalue."""
     th = mean.theta

@@ -222,6 +222,10 @@ class _Newton:
                 "message": message, "iterations": it, "fluid": fluid, "structural": struct}
 
 
+#: the continuation in q gives up below a step of q / CONTINUATION_STEPS
+CONTINUATION_STEPS = 256
+
+
 def _dynamic_pressure(flight, dynamic_pressure):
     if dynamic_pressure is not None:
         return float(dynamic_pressure)
@@ -268,7 +272,9 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
                 np.finfo(float).tiny)
     # Newton with backtracking; if it fails from the start, continuation in q (the
     # equilibrium at a fraction of q is the start of the next), halving the q step on
-    # each failure
+    # each failure. The continuation stops where its step falls below q / 256: past a
+    # branch end (a fold, or a residual Newton cannot drive down) the halvings would
+    # creep towards it with ever smaller steps, each a full failed Newton solve.
     nt = _Newton(aero, mach, K, T, r_ref, s_ref, rtol, maxiter,
                  getattr(model.system, "backend", "auto"), weight,
                  getattr(model.system, "krylov", None))
@@ -288,7 +294,13 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
             targets.pop()
             continue
         message = out["message"]
-        if q_done is None or len(targets) > 8:
+        if q_done is None:
+            break
+        if 0.5 * (qt - q_done) < q / CONTINUATION_STEPS:
+            if q_done > 0.0:
+                message = (f"continuation in q stalled at {q_done:.6g} Pa of {q:.6g} Pa "
+                           f"(no equilibrium within {qt - q_done:.3g} Pa past it: the "
+                           f"branch ends there or Newton cannot converge; {message})")
             break
         targets.append(0.5 * (q_done + qt))
     else:
