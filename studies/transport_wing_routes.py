@@ -23,6 +23,11 @@ SC(2)-0714 section, its weight at 1 g in the static equilibrium).
    over +-3 sigma, and the static shape (heave and twist along the span) at the
    evaluation altitude.
 
+Where the equilibrium branch followed down from the top of the sweep ends above the
+evaluation altitude, route 1+2+3 does not exist there: parts 3-5 then run a second time,
+for all three routes, at the lowest altitude on the branch (where the flutter mode may be
+damped; the routes' spreads of its damping are still compared there).
+
 Writes JSON, a markdown summary and PNG figures to ``studies/out/transport_wing_<level>*``.
 The parts are checkpointed in the JSON: a re-run skips the parts already there.
 """
@@ -37,6 +42,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 from pathlib import Path  # noqa: E402
+from types import SimpleNamespace  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -62,6 +68,145 @@ ROUTES = ("1", "2", "3")
 
 def single(uset: UncertainSet, name: str) -> UncertainSet:
     return UncertainSet((uset[name],))
+
+
+def evaluation(ck, model, uset, samples, seed, mode, at_km, suffix, routes):
+    """Parts 3-5 at the altitude ``at_km``: the flutter mode's start there, the
+    sensitivities and the one-parameter Monte Carlo of its damping per route, the
+    first-order route 1+2+3 against the exact one and the static shape (with route 3).
+    Checkpoint parts named with ``suffix``; returns them in a namespace."""
+    flight = model.flight.with_parameter("altitude", at_km)
+
+    # the jig-shape flutter mode at the altitude, followed alone from the sweep's start
+    # (the in-vacuo guess of mode 1 at 1.61 km reaches the mode-2 branch past the
+    # bending-torsion veering near 3 km)
+    def start_part():
+        followed = follow_mode(model, mode, at_km)
+        return to_jsonable(tracked_start(model, followed, mode, flight))
+
+    start = tuple(from_jsonable(ck.part("start" + suffix, start_part)))
+    model.system.resolvent.solver.clear()
+
+    # the two mean solutions (jig shape: routes 1 and 1+2; the equilibrium: route 1+2+3),
+    # each solved once for every part that needs it
+    contexts = {}
+
+    def ctx_for(route, us=None, resolvent=None):
+        key = "3" if route == "3" else "2"
+        if key not in contexts:
+            contexts[key] = context(model, uset, route=key, flight=flight, mode=mode,
+                                    start=start)
+        return contexts[key].sharing_mean(uset=us, route=route, resolvent=resolvent)
+
+    # 3. sensitivities of the damping per route --------------------------------------------
+    def sens_part():
+        res = {}
+        for r in routes:
+            p = perturbation(model, uset, quantity="damping", route=r, flight=flight,
+                             mode=mode, ctx=ctx_for(r))
+            res[r] = {"value": p.value, "gradient": p.gradient.tolist(),
+                      "normalised": p.normalised.tolist(), "std": p.std}
+        return res
+
+    sens = ck.part("sensitivities" + suffix, sens_part)
+
+    # 4. Monte Carlo per parameter and route -------------------------------------------------
+    def mc_part(name):
+        def compute():
+            us = single(uset, name)
+            res = {}
+            for r in routes:
+                # on the interface basis: the mean's series, no LU per sample; route 1+2+3
+                # first order in the equilibrium about it (its share from one forward and
+                # one adjoint solve), checked against the exact route in the next part
+                resolvent = None if r == "1" else "series"
+                mc = monte_carlo(model, us, samples, route=r, quantity="damping",
+                                 seed=seed, flight=flight, mode=mode, resolvent=resolvent,
+                                 ctx=ctx_for(r, us, resolvent))
+                res[r] = {"values": mc.values.tolist(), "theta": mc.theta[:, 0].tolist(),
+                          "per_sample_s": mc.per_sample_s, "failed": mc.n_failed,
+                          "elapsed_s": mc.elapsed_s}
+            return res
+        return compute
+
+    mcs = {name: ck.part(f"montecarlo_{name}{suffix}", mc_part(name))
+           for name in ("E", "rho")}
+
+    # the first-order route 1+2+3 samples against the exact route (equilibrium re-solved,
+    # re-linearised) at the mean +- 2 sigma of each parameter
+    def check_part(name):
+        def compute():
+            us = single(uset, name)
+            theta = us.mean[0] + np.array([-2.0, 2.0]) * us.std[0]
+            rows = {}
+            for r, resolvent in (("1", None), ("2", "series"), ("3", "series"), ("3", None)):
+                ctx = ctx_for(r, us, resolvent)
+                key = "3 exact" if (r, resolvent) == ("3", None) else r
+                rows[key] = [ctx.evaluate(np.array([t]))[0] for t in theta]
+            return {"theta": theta.tolist(), "damping": rows}
+        return compute
+
+    with_route3 = "3" in routes
+    checks = ({name: ck.part(f"route3_check_{name}{suffix}", check_part(name))
+               for name in ("E", "rho")} if with_route3 else {})
+
+    def shape_part():
+        # the route-1+2+3 mean's equilibrium is the one at this altitude
+        eq_eval = ctx_for("3").mean.equilibrium
+        heave = np.array([d.kind == "heave" for d in model.aero.interface.dofs])
+        y = np.array([d.y for d in model.aero.interface.dofs])[heave]
+        return {"y_m": y.tolist(), "heave_m": eq_eval.x_if[heave].tolist(),
+                "twist_deg": np.degrees(eq_eval.x_if[~heave]).tolist()}
+
+    shape = ck.part("static_shape" + suffix, shape_part) if with_route3 else None
+    return SimpleNamespace(altitude_km=at_km, suffix=suffix, routes=routes, ctx_for=ctx_for,
+                           sens=sens, mcs=mcs, checks=checks, shape=shape)
+
+
+def corr(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    return float(np.corrcoef(a[ok], b[ok])[0, 1]) if ok.sum() > 2 else float("nan")
+
+
+def section(ev, mode, uset, samples) -> list[str]:
+    """The summary's sensitivities, Monte Carlo and route-3 checks at one altitude."""
+    routes, last = ev.routes, ev.routes[-1]
+    where = (f"{ev.altitude_km:.3f} km" if not ev.suffix else
+             f"{ev.altitude_km:.3f} km, the lowest altitude on the equilibrium branch "
+             f"(all three routes)")
+    lines = ["", f"## Sensitivities of Re lam (mode {mode}) at {where} "
+             "(normalised theta/value d value/d theta)", "",
+             "| route | Re lam [1/s] | " + " | ".join(uset.names) + " | first-order std |",
+             "|---|---|" + "---|" * len(uset.names) + "---|"]
+    lines += [f"| {LABEL[r]} | {s['value']:+.5f} | "
+              + " | ".join(f"{v:+.4f}" for v in s["normalised"]) + f" | {s['std']:.4g} |"
+              for r, s in ev.sens.items()]
+    lines += ["", f"## Monte Carlo at {ev.altitude_km:.3f} km ({samples} samples per route, "
+              "one parameter at a time)", "",
+              f"| parameter | route | mean | std | corr with {LABEL[last]} |",
+              "|---|---|---|---|---|"]
+    for name, res in ev.mcs.items():
+        for r in routes:
+            v = np.asarray(res[r]["values"], float)
+            lines.append(f"| {name} | {LABEL[r]} | {np.nanmean(v):+.5f} | "
+                         f"{np.nanstd(v, ddof=1):.4g} | {corr(v, res[last]['values']):+.4f} |")
+    lines += ["", "Per-sample cost (s): " + "; ".join(
+        f"{name}: " + ", ".join(f"{LABEL[r]} {res[r]['per_sample_s']:.3g}" for r in routes)
+        for name, res in ev.mcs.items())]
+    if ev.checks:
+        lines += ["", f"## Route 1+2+3 first order in the equilibrium against the exact "
+                  f"route at {ev.altitude_km:.3f} km", "",
+                  "Re lam [1/s] at the mean -+ 2 sigma of one parameter (the exact route "
+                  "re-solves the equilibrium and re-linearises):", "",
+                  "| parameter | theta | route 1 | route 1+2 | route 1+2+3 first order | "
+                  "route 1+2+3 exact |", "|---|---|---|---|---|---|"]
+    for name, c in ev.checks.items():
+        for j, t in enumerate(c["theta"]):
+            d = c["damping"]
+            lines.append(f"| {name} | {t:.6g} | " + " | ".join(
+                f"{d[key][j]:+.6f}" for key in ("1", "2", "3", "3 exact")) + " |")
+    return lines
 
 
 def main(argv=None):
@@ -126,7 +271,6 @@ def main(argv=None):
         print(text)
         return
     mode = onset["mode"]
-    flight = model.flight.with_parameter("altitude", onset["evaluate_km"])
     altitudes = np.asarray(case.flight.sweep.values(), float)
     j0 = mode - 1
 
@@ -209,26 +353,14 @@ def main(argv=None):
                      f"above the evaluation altitude {onset['evaluate_km']:.3f} km")
     routes = ROUTES if no_route3 is None else ("1", "2")
 
-    # the jig-shape flutter mode at the evaluation altitude, followed alone from the sweep's
-    # start: the start of parts 2b-4 (the in-vacuo guess of mode 1 at 1.61 km reaches the
-    # mode-2 branch past the bending-torsion veering near 3 km)
-    def start_part():
-        followed = follow_mode(model, mode, onset["evaluate_km"])
-        return to_jsonable(tracked_start(model, followed, mode, flight))
-
-    start = tuple(from_jsonable(ck.part("start", start_part)))
-    model.system.resolvent.solver.clear()
-
-    # the two mean solutions at the evaluation altitude (jig shape: routes 1 and 1+2; the
-    # equilibrium: route 1+2+3), each solved once for every part that needs it
-    contexts = {}
-
-    def ctx_for(route, us=None, resolvent=None):
-        key = "3" if route == "3" else "2"
-        if key not in contexts:
-            contexts[key] = context(model, uset, route=key, flight=flight, mode=mode,
-                                    start=start)
-        return contexts[key].sharing_mean(uset=us, route=route, resolvent=resolvent)
+    # route 1 vs 1+2 vs 1+2+3 at the evaluation altitude; where the branch ends above it,
+    # also at the lowest altitude on the branch, the only place all three routes exist
+    evals = [evaluation(ck, model, uset, args.samples, seed, mode, onset["evaluate_km"],
+                        "", routes)]
+    if no_route3 is not None and any(r["converged"] for r in static["rows"]):
+        lowest = min(r["altitude_km"] for r in static["rows"] if r["converged"])
+        evals.append(evaluation(ck, model, uset, args.samples, seed, mode, lowest,
+                                "_branch", ROUTES))
 
     def flutter3_part():
         # part 2's exact eigenvalue about the equilibrium at every altitude is route 3's
@@ -256,7 +388,7 @@ def main(argv=None):
         value = a["altitude_km"] + (b["altitude_km"] - a["altitude_km"]) * a["damping"] / (
             a["damping"] - b["damping"])
         r3 = get_route("3", model)
-        mean = ctx_for("3").mean
+        mean = evals[0].ctx_for("3").mean
         fp = r3.flutter(mean, parameter="altitude", value=value,
                         sensitivities=True, names=uset.names)
         return {"altitude_km": fp.value, "success": fp.success, "message": fp.message,
@@ -268,71 +400,12 @@ def main(argv=None):
 
     flutter3 = ck.part("flutter_route3", flutter3_part)
 
-    # 3. sensitivities of the damping per route --------------------------------------------
-    def sens_part():
-        res = {}
-        for r in routes:
-            p = perturbation(model, uset, quantity="damping", route=r, flight=flight,
-                             mode=mode, ctx=ctx_for(r))
-            res[r] = {"value": p.value, "gradient": p.gradient.tolist(),
-                      "normalised": p.normalised.tolist(), "std": p.std}
-        return res
-
-    sens = ck.part("sensitivities", sens_part)
-
-    # 4. Monte Carlo per parameter and route -------------------------------------------------
-    def mc_part(name):
-        def compute():
-            us = single(uset, name)
-            res = {}
-            for r in routes:
-                # on the interface basis: the mean's series, no LU per sample; route 1+2+3
-                # first order in the equilibrium about it (its share from one forward and
-                # one adjoint solve), checked against the exact route in the next part
-                resolvent = None if r == "1" else "series"
-                mc = monte_carlo(model, us, args.samples, route=r, quantity="damping",
-                                 seed=seed, flight=flight, mode=mode, resolvent=resolvent,
-                                 ctx=ctx_for(r, us, resolvent))
-                res[r] = {"values": mc.values.tolist(), "theta": mc.theta[:, 0].tolist(),
-                          "per_sample_s": mc.per_sample_s, "failed": mc.n_failed,
-                          "elapsed_s": mc.elapsed_s}
-            return res
-        return compute
-
-    mcs = {name: ck.part(f"montecarlo_{name}", mc_part(name)) for name in ("E", "rho")}
-
-    # the first-order route 1+2+3 samples against the exact route (equilibrium re-solved,
-    # re-linearised) at the mean +- 2 sigma of each parameter
-    def check_part(name):
-        def compute():
-            us = single(uset, name)
-            theta = us.mean[0] + np.array([-2.0, 2.0]) * us.std[0]
-            rows = {}
-            for r, resolvent in (("1", None), ("2", "series"), ("3", "series"), ("3", None)):
-                ctx = ctx_for(r, us, resolvent)
-                key = "3 exact" if (r, resolvent) == ("3", None) else r
-                rows[key] = [ctx.evaluate(np.array([t]))[0] for t in theta]
-            return {"theta": theta.tolist(), "damping": rows}
-        return compute
-
-    checks = ({} if no_route3 else
-              {name: ck.part(f"route3_check_{name}", check_part(name)) for name in ("E", "rho")})
-
-    # 5. mode variation and static shape ------------------------------------------------------
+    # 5. mode variation ------------------------------------------------------------------------
     variation = {}
     lo, hi = uset.bounds(3.0)
     for name in uset.names:
         i = uset.index(name)
         variation[name] = mode_variation(model.structural, name, np.linspace(lo[i], hi[i], 13))
-    def shape_part():
-        # the route-1+2+3 mean's equilibrium is the one at the evaluation altitude
-        eq_eval = ctx_for("3").mean.equilibrium
-        heave = np.array([d.kind == "heave" for d in model.aero.interface.dofs])
-        y = np.array([d.y for d in model.aero.interface.dofs])[heave]
-        return {"y_m": y.tolist(), "heave_m": eq_eval.x_if[heave].tolist(),
-                "twist_deg": np.degrees(eq_eval.x_if[~heave]).tolist()}
-
-    shape = None if no_route3 else ck.part("static_shape", shape_part)
 
     # -- figures ---------------------------------------------------------------------------
     import matplotlib.pyplot as plt
@@ -381,32 +454,34 @@ def main(argv=None):
         ax.grid(alpha=0.3)
     fig.tight_layout()
     save(fig, "static")
-    for name, res in mcs.items():
-        save(plotting.histograms({LABEL[r]: np.asarray(res[r]["values"]) for r in routes},
-                                 f"Re lambda [1/s] ({name} uncertain)"), f"hist_{name}")
-        save(plotting.route_correlation(np.asarray(res["1"]["values"]),
-                                        np.asarray(res[routes[-1]]["values"]),
-                                        "Re lambda [1/s]"), f"corr1{routes[-1]}_{name}")
+    for ev in evals:
+        last = ev.routes[-1]
+        for name, res in ev.mcs.items():
+            save(plotting.histograms({LABEL[r]: np.asarray(res[r]["values"])
+                                      for r in ev.routes},
+                                     f"Re lambda [1/s] ({name} uncertain, "
+                                     f"{ev.altitude_km:.3g} km)"), f"hist_{name}{ev.suffix}")
+            save(plotting.route_correlation(np.asarray(res["1"]["values"]),
+                                            np.asarray(res[last]["values"]),
+                                            "Re lambda [1/s]"),
+                 f"corr1{last}_{name}{ev.suffix}")
+        if ev.shape is not None:
+            fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
+            axes[0].plot(ev.shape["y_m"], ev.shape["heave_m"], "o-")
+            axes[0].set(xlabel="span y [m]", ylabel="heave at the elastic axis [m]")
+            axes[1].plot(ev.shape["y_m"], ev.shape["twist_deg"], "o-")
+            axes[1].set(xlabel="span y [m]", ylabel="streamwise twist [deg]")
+            for ax in axes:
+                ax.grid(alpha=0.3)
+            fig.suptitle(f"static shape at {ev.altitude_km:.3g} km", fontsize=9)
+            fig.tight_layout()
+            save(fig, "shape" + ev.suffix)
     for name, v in variation.items():
         save(plotting.mode_variation(v), f"modes_{name}")
-    if shape is not None:
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
-        axes[0].plot(shape["y_m"], shape["heave_m"], "o-")
-        axes[0].set(xlabel="span y [m]", ylabel="heave at the elastic axis [m]")
-        axes[1].plot(shape["y_m"], shape["twist_deg"], "o-")
-        axes[1].set(xlabel="span y [m]", ylabel="streamwise twist [deg]")
-        for ax in axes:
-            ax.grid(alpha=0.3)
-        fig.tight_layout()
-        save(fig, "shape")
 
     # -- summary ---------------------------------------------------------------------------
-    def corr(a, b):
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        ok = np.isfinite(a) & np.isfinite(b)
-        return float(np.corrcoef(a[ok], b[ok])[0, 1]) if ok.sum() > 2 else float("nan")
-
-    lines = [f"# Transport wing, 3D Euler ({args.level} grid, {model.aero.fv.n_cells} cells)",
+    grid = args.level if args.cells is None else "x".join(map(str, args.cells))
+    lines = [f"# Transport wing, 3D Euler ({grid} grid, {model.aero.fv.n_cells} cells)",
              "", f"M {model.flight.mach}, alpha {model.aero.alpha_deg} deg, load factor "
              f"{case.flight.load_factor}. Uncertain: "
              f"{', '.join(p.summary() for p in uset.parameters)}.", "",
@@ -430,36 +505,8 @@ def main(argv=None):
               f"{r['residuals'][1]:.1e}) | | | |" for r in ended]
     if no_route3:
         lines += ["", f"Route 1+2+3 at the evaluation altitude: not available: {no_route3}."]
-    lines += ["", f"## Sensitivities of Re lam (mode {mode}) at "
-              f"{onset['evaluate_km']:.3f} km (normalised theta/value d value/d theta)", "",
-              "| route | Re lam [1/s] | " + " | ".join(uset.names) + " | first-order std |",
-              "|---|---|" + "---|" * len(uset.names) + "---|"]
-    lines += [f"| {LABEL[r]} | {s['value']:+.5f} | "
-              + " | ".join(f"{v:+.4f}" for v in s["normalised"]) + f" | {s['std']:.4g} |"
-              for r, s in sens.items()]
-    lines += ["", f"## Monte Carlo ({args.samples} samples per route, one parameter at a "
-              "time)", "", f"| parameter | route | mean | std | corr with {LABEL[routes[-1]]} |",
-              "|---|---|---|---|---|"]
-    for name, res in mcs.items():
-        for r in routes:
-            v = np.asarray(res[r]["values"], float)
-            lines.append(f"| {name} | {LABEL[r]} | {np.nanmean(v):+.5f} | "
-                         f"{np.nanstd(v, ddof=1):.4g} | "
-                         f"{corr(v, res[routes[-1]]['values']):+.4f} |")
-    lines += ["", "Per-sample cost (s): " + "; ".join(
-        f"{name}: " + ", ".join(f"{LABEL[r]} {res[r]['per_sample_s']:.3g}" for r in routes)
-        for name, res in mcs.items())]
-    if checks:
-        lines += ["", "## Route 1+2+3 first order in the equilibrium against the exact route",
-                  "", "Re lam [1/s] at the mean -+ 2 sigma of one parameter (the exact route "
-                  "re-solves the equilibrium and re-linearises):", "",
-                  "| parameter | theta | route 1 | route 1+2 | route 1+2+3 first order | "
-                  "route 1+2+3 exact |", "|---|---|---|---|---|---|"]
-    for name, c in checks.items():
-        for j, t in enumerate(c["theta"]):
-            d = c["damping"]
-            lines.append(f"| {name} | {t:.6g} | " + " | ".join(
-                f"{d[key][j]:+.6f}" for key in ("1", "2", "3", "3 exact")) + " |")
+    for ev in evals:
+        lines += section(ev, mode, uset, args.samples)
     lines += ["", "## Figures", ""] + [f"![{f.stem}]({f.name})" for f in files]
     lines += ["", "Run time per part (s): " + ", ".join(
         f"{k} {v:.0f}" for k, v in ck.data.get("timing_s", {}).items())]

@@ -121,6 +121,26 @@ def test_continuation_stops_where_the_branch_ends(model, monkeypatch):
     assert len(calls) <= 2 * np.log2(eqmod.CONTINUATION_STEPS) + 2
 
 
+def test_newton_that_does_not_converge_stops_early(model, monkeypatch):
+    """A Newton that is not converging (here: a fluid Jacobian 10x too large, steps a
+    tenth of Newton's) stops once its residual has not halved in STALL_STEPS steps
+    instead of spending maxiter factorisations; the exact Jacobian is unaffected."""
+    from casflutter.stability import equilibrium as eqmod
+    real = model.aero.operators
+
+    def wrong(state):
+        ops = real(state)
+        return dataclasses.replace(ops, A_ff=10.0 * ops.A_ff)
+
+    monkeypatch.setattr(model.aero, "operators", wrong)
+    eq = solve_equilibrium(model, maxiter=20, restart=False,
+                           start=solve_equilibrium(model, dynamic_pressure=0.0))
+    assert not eq.converged and eq.message.startswith("stagnated")
+    assert eq.n_iterations <= eqmod.STALL_STEPS + 2
+    monkeypatch.undo()
+    assert solve_equilibrium(model).converged
+
+
 def _fd_exact(route, mean, k, rel=1e-4):
     """Fourth-order central difference of the exact route's physical eigenvalue."""
     th = mean.theta

@@ -169,6 +169,10 @@ def _weight(model, structure, theta, n_theta):
     return (scale * np.asarray(W(theta)).ravel(), scale * np.asarray(dW(theta)))
 
 
+#: Newton gives up when its residual has not halved over this many steps
+STALL_STEPS = 3
+
+
 class _Newton:
     """Newton iterations on (w, u) at one c = q L^2, backtracking on |(r, s)| scaled."""
 
@@ -218,6 +222,15 @@ class _Newton:
             fluid.append(rn)
             struct.append(sn)
             it += 1
+            # Newton near a solution gains orders of magnitude per step; one that has not
+            # halved its residual in 3 steps is not converging (past a branch end each
+            # further step would be another factorisation: minutes on a 3D grid), and the
+            # continuation in q is the remedy
+            if it >= STALL_STEPS + 1 and np.hypot(rn, sn) > 0.5 * np.hypot(
+                    fluid[-1 - STALL_STEPS], struct[-1 - STALL_STEPS]):
+                message = (f"stagnated (the residual not halved in {STALL_STEPS} Newton "
+                           f"steps)")
+                break
         return {"w": w, "u": u, "g": g, "operators": ops, "lu": lu, "converged": ok,
                 "message": message, "iterations": it, "fluid": fluid, "structural": struct}
 
