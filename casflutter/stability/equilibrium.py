@@ -189,6 +189,15 @@ class _Newton:
         return (r, g, s, float(np.linalg.norm(r)) / self.r_ref,
                 float(np.linalg.norm(s)) / self.s_ref)
 
+    def structural_floor(self, u, g, c) -> float:
+        """The round-off level of the scaled structural residual at (u, g): eps times the
+        sum of the magnitudes of its terms, |K||u| + c|T^T||g| + |f_w| (K u cancels across
+        stiff, mixed-unit DOFs: on a stiff box this is ~1e-11 of the force, above a 1e-12
+        rtol, and Newton would wander there until it fails)."""
+        mag = (np.abs(self.K) @ np.abs(u) + c * (np.abs(self.T.T) @ np.abs(g))
+               + np.abs(self.weight))
+        return float(np.finfo(float).eps * np.linalg.norm(mag)) / self.s_ref
+
     def solve(self, w, u, c, max_halvings: int = 10):
         aero, K, T = self.aero, self.K, self.T
         r, g, s, rn, sn = self.residuals(w, u, c)
@@ -197,7 +206,7 @@ class _Newton:
         while True:
             ops = aero.operators(aero.state_at(self.mach, w, T @ u))
             lu = _Solve(ops, self.backend, self.krylov)
-            if rn <= self.rtol and sn <= self.rtol:
+            if rn <= self.rtol and sn <= max(self.rtol, self.structural_floor(u, g, c)):
                 ok, message = True, "converged"
                 break
             if it >= self.maxiter:
@@ -257,7 +266,8 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
     previous StaticEquilibrium (warm start, same Mach; if Newton fails from it, the solve
     restarts from the jig shape unless ``restart`` is False), else the jig-shape steady
     flow.
-    Converged when both scaled residuals (see StaticEquilibrium) are below ``rtol``.
+    Converged when both scaled residuals (see StaticEquilibrium) are below ``rtol``
+    (the structural one: or below its round-off level, ``_Newton.structural_floor``).
     """
     t0 = time.perf_counter()
     aero, structure = model.aero, model.structure

@@ -72,6 +72,21 @@ def test_the_weight_unloads_the_wing(model, eq):
     assert not np.any(zero.weight_force) and zero.tip_deflection > eq.tip_deflection
 
 
+def test_a_stiff_box_converges_at_the_round_off_level_of_its_structure():
+    """A box 4x stiffer in E and G: |K||u| is ~1e4 times the force it balances, so the
+    structural residual cannot go below ~1e-12 (measured floor 1.2-1.9e-12); Newton
+    stops at that round-off level instead of wandering there until its line search or
+    the continuation gives up (it failed from the jig shape and needed 3 solves)."""
+    case = _case()
+    stiff = dataclasses.replace(case, structure=case.structure.with_parameters(
+        {"E": 280.0e9, "G": 108.0e9}))
+    model = _model(stiff)
+    eq = solve_equilibrium(model, model.flight.with_parameter("altitude", 6.3))
+    assert eq.converged and eq.message == "converged", eq.message
+    assert eq.fluid_history[-1] < 1e-12 and eq.structural_history[-1] < 1e-10
+    assert eq.n_iterations <= 12
+
+
 def test_ift_derivatives_against_resolved_equilibria(model, eq):
     names = list(model.structure.names)
     for name in ("E", "rho"):
