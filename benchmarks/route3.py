@@ -1,7 +1,7 @@
 """Cost of a route-1+2+3 sample: first order in the equilibrium against the exact route.
 
 Problem: the transport wing (``cases/transport_wing.yaml``: wing box, SC(2)-0714, M 0.85,
-alpha 1 deg, its weight at 1 g) on 3D Euler at the case's altitude, mode 1; grid
+alpha 1 deg, its weight at 1 g) on 3D Euler at ``--altitude`` (6 km), mode 1; grid
 ``--cells`` (default the micro grid of the tests, 16 x 6 around and out, 4 + 1 + 2
 spanwise) or ``--level tiny``. Uncertain: rho, E, G (the case's, normal, CoV 2.5 %).
 
@@ -52,6 +52,7 @@ from casflutter import linalg  # noqa: E402
 from casflutter.api import build_model, euler_wing  # noqa: E402
 from casflutter.case import load_case  # noqa: E402
 from casflutter.errors import CaseError  # noqa: E402
+from casflutter.flight import ALTITUDE_RANGE_KM  # noqa: E402
 from casflutter.stability import equilibrium as E  # noqa: E402
 from casflutter.uq.adapt import uncertain_set  # noqa: E402
 from casflutter.uq.perturbation import context  # noqa: E402
@@ -125,6 +126,7 @@ def main(argv=None) -> dict:
                         help="a named grid level instead of --cells")
     parser.add_argument("--samples", type=int, default=4)
     parser.add_argument("--mode", type=int, default=1)
+    parser.add_argument("--altitude", type=float, default=6.0, help="km (ISA)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
@@ -132,6 +134,10 @@ def main(argv=None) -> dict:
         parser.error(f"--samples: must be >= 1, got {args.samples}")
     if args.mode < 1:
         parser.error(f"--mode: must be >= 1 (1-based structural mode), got {args.mode}")
+    low, high = ALTITUDE_RANGE_KM
+    if not low <= args.altitude <= high:
+        parser.error(f"--altitude: must be within {low:g}..{high:g} km (ISA), "
+                     f"got {args.altitude:g}")
     if min(args.cells) < 1:
         parser.error(f"--cells: cell counts must be >= 1, got {args.cells}")
     try:
@@ -151,7 +157,9 @@ def main(argv=None) -> dict:
 
 def _run(args, case, level, counts) -> dict:
     t_start = time.perf_counter()
-    case = dataclasses.replace(case, aero=dataclasses.replace(case.aero, cache_dir=None))
+    case = dataclasses.replace(case, aero=dataclasses.replace(case.aero, cache_dir=None),
+                               flight=dataclasses.replace(case.flight,
+                                                          altitude_km=args.altitude))
     model = build_model(case, aero=lambda s: euler_wing(case.aero, s, level=level))
     uset = uncertain_set(case)
     setup = {}

@@ -18,10 +18,14 @@
 #   in the static aeroelastic equilibrium of route 1+2+3, so the material density moves
 #   the static shape too (as in 1 g flight; the wing root is clamped).
 # Grid: level tiny (5 120 cells) for a quick look and the tests.
-# Known limit: the box was tuned for flutter on the DLM, which has no section moment; under
-#   the SC(2)-0714's nose-down moment its 1 g shape twists the tip by about -8.5 deg at
-#   6 km (micro grid, docs/validation.md) -- beyond a small-rotation structure. A stiffer
-#   torsion box with the flutter retuned by another lever is the next step (issue 11).
+# Known limits: the box was tuned for flutter on the DLM, which has no section moment;
+#   under the SC(2)-0714's nose-down moment its 1 g shape twists the tip by about -8.5 deg
+#   at 6 km -- beyond a small-rotation structure. A stiffer box twists nearly as much (more
+#   lift outboard, more bending washout) and has no flutter in the envelope, so it is kept
+#   (docs/validation.md). On the tiny grid the static equilibrium followed down from 12 km
+#   ends at a fold of the discrete flow at q = 23.15 kPa (6.25 km): route 1+2+3 is there
+#   from 12 km down to 6.3 km (the flight point below is on it), not at the jig-shape
+#   flutter onset (1.64 km).
 
 name: transport_wing
 description: "Representative 36 m transport wing, wing-box beam, 3D Euler at M 0.85, alpha 1 deg"
@@ -66,7 +70,7 @@ aero:
 
 flight:
   mach: 0.85
-  altitude_km: 6.0
+  altitude_km: 7.0          # on the tiny grid's equilibrium branch (route 1+2+3)
   load_factor: 1.0          # the wing's weight (1 g) in the static equilibrium
   sweep:
     parameter: altitude

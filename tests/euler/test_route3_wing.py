@@ -24,6 +24,8 @@ MICRO = (16, 6, 4, 1, 2)
 
 
 def _case(**flight):
+    # at 6 km, the altitude of the numbers in docs/validation.md (the case's is 7 km)
+    flight = {"altitude_km": 6.0, **flight}
     case = load_case(CASE)
     return dataclasses.replace(case, aero=dataclasses.replace(case.aero, cache_dir=None),
                                flight=dataclasses.replace(case.flight, **flight))
