@@ -141,6 +141,21 @@ def test_newton_that_does_not_converge_stops_early(model, monkeypatch):
     assert solve_equilibrium(model).converged
 
 
+def test_warm_start_from_the_first_order_prediction(model, eq):
+    """A warm start across a parameter or q step begins at the implicit-function
+    prediction: one Newton step fewer (a factorisation each on a 3D grid), the same
+    equilibrium."""
+    k = model.structure.index("r2")
+    theta = eq.theta.copy()
+    theta[k] *= 1.01
+    for kw in ({"theta": theta}, {"dynamic_pressure": 1.02 * eq.dynamic_pressure}):
+        plain = solve_equilibrium(model, start=eq, predict=False, **kw)
+        predicted = solve_equilibrium(model, start=eq, **kw)
+        assert plain.converged and predicted.converged
+        assert predicted.n_iterations < plain.n_iterations, kw
+        np.testing.assert_allclose(predicted.u, plain.u, rtol=1e-9)
+
+
 def _fd_exact(route, mean, k, rel=1e-4):
     """Fourth-order central difference of the exact route's physical eigenvalue."""
     th = mean.theta

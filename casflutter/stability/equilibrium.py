@@ -244,6 +244,26 @@ class _Newton:
                 "message": message, "iterations": it, "fluid": fluid, "structural": struct}
 
 
+def _predicted(nt, start, w, u, theta, q, c):
+    """The first-order prediction of the equilibrium at (theta, q) from the equilibrium
+    ``start`` (its implicit-function derivatives along theta - theta_start and
+    q - q_start), if its residual is below that of (w, u), else (w, u). A warm start across
+    a parameter sample or an altitude step then begins where Newton's second step would."""
+    d_theta = theta - np.asarray(start.theta, float)
+    d_q = q - float(start.dynamic_pressure)
+    if start.d_w_dtheta is None or start.d_u_dtheta.shape[1] != d_theta.size or (
+            not np.any(d_theta) and d_q == 0.0):
+        return w, u
+    u_p = u + start.d_u_dtheta @ d_theta + start.d_u_dq * d_q
+    w_p = w + start.d_w_dtheta @ d_theta + start.d_w_dq * d_q
+    plain = nt.residuals(w, u, c)
+    pred = nt.residuals(w_p, u_p, c)
+    if np.isfinite(pred[3]) and np.isfinite(pred[4]) and \
+            np.hypot(pred[3], pred[4]) < np.hypot(plain[3], plain[4]):
+        return w_p, u_p
+    return w, u
+
+
 #: the continuation in q gives up below a step of q / CONTINUATION_STEPS
 CONTINUATION_STEPS = 256
 
@@ -256,7 +276,7 @@ def _dynamic_pressure(flight, dynamic_pressure):
 
 def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, start=None,
                       rtol: float = 1e-12, maxiter: int = 20, restart: bool = True,
-                      on_failure: str = "return") -> StaticEquilibrium:
+                      predict: bool = True, on_failure: str = "return") -> StaticEquilibrium:
     """Newton solve of the static aeroelastic equilibrium (module docstring).
 
     ``model`` duck-typed (``aero`` with ``static_residual``/``state_at``/``operators``/
@@ -264,8 +284,9 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
     the Mach number of the aerodynamics and q = rho U^2 / 2 unless ``dynamic_pressure``
     (Pa) is given; ``theta`` packed structural parameters (default nominal); ``start`` a
     previous StaticEquilibrium (warm start, same Mach; if Newton fails from it, the solve
-    restarts from the jig shape unless ``restart`` is False), else the jig-shape steady
-    flow.
+    restarts from the jig shape unless ``restart`` is False; with ``predict`` it starts
+    from the first-order prediction at (theta, q) by the start's implicit-function
+    derivatives where that lowers the residual), else the jig-shape steady flow.
     Converged when both scaled residuals (see StaticEquilibrium) are below ``rtol``
     (the structural one: or below its round-off level, ``_Newton.structural_floor``).
     """
@@ -293,14 +314,16 @@ def solve_equilibrium(model, flight=None, theta=None, *, dynamic_pressure=None, 
     s_ref = max(float(np.linalg.norm(c * (T.T @ aero.static_residual(w, T @ u, mach)[1]))),
                 float(np.linalg.norm(K @ u)), float(np.linalg.norm(weight)), c,
                 np.finfo(float).tiny)
+    nt = _Newton(aero, mach, K, T, r_ref, s_ref, rtol, maxiter,
+                 getattr(model.system, "backend", "auto"), weight,
+                 getattr(model.system, "krylov", None))
+    if start is not None and predict:
+        w, u = _predicted(nt, start, w, u, theta, q, c)
     # Newton with backtracking; if it fails from the start, continuation in q (the
     # equilibrium at a fraction of q is the start of the next), halving the q step on
     # each failure. The continuation stops where its step falls below q / 256: past a
     # branch end (a fold, or a residual Newton cannot drive down) the halvings would
     # creep towards it with ever smaller steps, each a full failed Newton solve.
-    nt = _Newton(aero, mach, K, T, r_ref, s_ref, rtol, maxiter,
-                 getattr(model.system, "backend", "auto"), weight,
-                 getattr(model.system, "krylov", None))
     q_done, state = (0.0 if start is None else None), (w, u)
     targets = [q]
     fluid_hist, struct_hist, it, n_solves = [], [], 0, 0
