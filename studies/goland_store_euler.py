@@ -163,12 +163,25 @@ def main(argv=None):
                              f"({r['max_damping_km']:g}, {r['max_damping_mode']}) |")
         return lines
 
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.plot([r["mach"] for r in by_mach], [r.get("altitude_km", np.nan) for r in by_mach],
-            "o-")
-    ax.set_xlabel("Mach number")
-    ax.set_ylabel("flutter altitude [km]")
-    ax.grid(True)
+    # the flutter altitude, and the least-damped eigenvalue over the sweep: the margin
+    # where there is no onset (a loss of stability with Mach shows in either)
+    rows = sorted((r for r in by_mach if "failure" not in r), key=lambda r: r["mach"])
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
+    machs = [r["mach"] for r in rows]
+    altitudes = [r.get("altitude_km", np.nan) for r in rows]
+    axes[0].plot(machs, altitudes, "o-")
+    if not np.any(np.isfinite(altitudes)):
+        axes[0].text(0.5, 0.5, "no onset in the sweep at any Mach", ha="center",
+                     transform=axes[0].transAxes)
+    axes[0].set_ylabel("flutter altitude [km]")
+    axes[1].plot(machs, [r["max_damping"] for r in rows], "o-")
+    axes[1].axhline(0.0, color="grey", lw=0.8)
+    axes[1].set_ylabel("least-damped Re lambda [1/s]")
+    axes[1].set_title("over the altitude sweep", fontsize=9)
+    for ax in axes:
+        ax.set_xlabel("Mach number")
+        ax.set_xlim(min(machs) - 0.01, max(machs) + 0.01)
+        ax.grid(True)
     fig.tight_layout()
     save(fig, "mach")
     if fp is None:
