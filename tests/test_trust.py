@@ -273,3 +273,33 @@ def test_tracking_identity_rejects_conjugates_and_branch_jumps():
     # a jump to another branch is refused in continuation
     jumped = [Sol(1j, p1), Sol(-2.0 + 0.2j, p2)]
     assert not _identity_kept(predicted, jumped, 0.3)
+
+
+def test_hopf_point_outside_the_envelope_is_no_flutter_point():
+    """From a start on the stable side, the Goland wing's Hopf Newton in altitude reaches
+    the trivial root of an undamped structure (every mode neutral at zero density, here
+    ~156 km of the ISA expressions' extension) rather than the onset at 5.64 km: refused
+    with a message, not reported as a flutter altitude. From next to the crossing it is
+    the onset."""
+    from casflutter.stability.eigen import initial_guess, solve_eigen
+
+    model = build_model(CASES / "goland_altitude.yaml")
+    far = model.flight.with_parameter("altitude", 12.0)
+    blocks = model.system.blocks(model.basis.omega, model.basis.phi, model.basis.damping, far)
+    sol = solve_eigen(model.system, blocks, *initial_guess(blocks, 1))
+    point = solve_flutter(model.residual("2"), far, "altitude", 12.0, sol.eigenvalue,
+                          sol.eigenvector, mode=1, sensitivities=False)
+    assert not point.success and not point.sensitivities
+    assert point.message.startswith("no flutter point near the start")
+    assert "outside the flight envelope" in point.message and point.value > 20.0
+    onset = flutter_case(model)[0]
+    assert onset.success and abs(onset.value - 5.64076) < 1e-4
+
+
+def test_hopf_point_at_zero_dynamic_pressure_is_no_flutter_point():
+    from casflutter.stability.flutter import _outside_envelope
+
+    base = FlightCondition(speed=100.0, density=1.0, mach=0.3)
+    assert _outside_envelope(base, "speed", 80.0, 80.0, 1.0) == ""
+    assert "zero dynamic pressure" in _outside_envelope(base, "speed", 1e-3, 1e-3, 1.0)
+    assert "outside the flight envelope" in _outside_envelope(base, "speed", -5.0, -5.0, 1.0)

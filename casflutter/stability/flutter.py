@@ -232,6 +232,30 @@ def _newton_series(problem, x0, par, *, tol, shift: complex, terms: int = 4,
     return x, False, history, iterations, f"exact residual after {max_shifts} series shifts"
 
 
+_OUTSIDE = "no flutter point near the start: the Hopf solve converged"
+
+#: a Hopf point below this fraction of the start's dynamic pressure is the in-vacuo one
+TRIVIAL_DYNAMIC_PRESSURE = 1e-6
+
+
+def _outside_envelope(flight, parameter, mu, speed, density) -> str:
+    """Why a converged Hopf point is no flutter point, or "". The expressions of the
+    flight parameter (ISA included) extend past the physical range, and with no
+    structural damping every mode is neutral at zero dynamic pressure: from a start far
+    from any onset Newton can reach that trivial root (an altitude of 143 km, found on the
+    transport wing at 7 km) -- a result, not a flutter point."""
+    try:
+        flight.with_parameter(parameter, mu)
+    except ValueError as exc:
+        return f"{_OUTSIDE} outside the flight envelope ({exc})"
+    q0 = 0.5 * float(flight.density) * float(flight.speed) ** 2
+    if not np.isfinite(speed * density) or \
+            0.5 * density * speed**2 < TRIVIAL_DYNAMIC_PRESSURE * q0:
+        return (f"{_OUTSIDE} at zero dynamic pressure ({parameter} = {mu:.6g}: the "
+                f"in-vacuo mode, neutral without structural damping)")
+    return ""
+
+
 #: Hopf Newton variants by name (see :func:`solve_flutter`)
 FLUTTER_METHODS = {"newton": _newton_rootfinder, "series": _newton_series}
 
@@ -283,6 +307,10 @@ def solve_flutter(residual: SchurResidual, flight, parameter: str, mu0: float, l
         x, success, more, its, why = _newton_rootfinder(problem, x0, par, tol=tol)
         history, iterations, method = history + more, iterations + its, "series>newton"
     mu, omega, speed, density = (float(v) for v in built["physical"](x, par))
+    if success:
+        outside = _outside_envelope(flight, parameter, mu, speed, density)
+        if outside:
+            success, why = False, outside
     sens = {}
     if sensitivities and success:
         Jx, Jt, dphys = (np.array(v) for v in built["jac"](x, par))
@@ -291,7 +319,8 @@ def solve_flutter(residual: SchurResidual, flight, parameter: str, mu0: float, l
     m = residual.n_modes
     p = x[: 2 * m] + 1j * x[2 * m: 4 * m]
     message = ("converged" if success else
-               f"Hopf {method} did not converge (residual {history[-1]:.2e}; {why})")
+               f"Hopf {method} did not converge (residual {history[-1]:.2e}; {why})"
+               if not why.startswith(_OUTSIDE) else why)
     result = FlutterPoint(success=success, message=message, parameter=parameter, value=mu,
                           frequency=omega, mode=mode + 1, eigenvector=p,
                           iterations=iterations, residual_history=tuple(history),
