@@ -561,6 +561,12 @@ def _uq_run(args, case, method, route_arg, client):
                 except RouteNotAvailableError as exc:
                     print(f"route 1+2+3 {quantity}: not available: {exc}")
                     continue
+                except ConvergenceError as exc:
+                    # one quantity's mean solve failing (e.g. no flutter point near the
+                    # analysis point) leaves the others to report
+                    print(f"route {label} {quantity}: solver failed: {exc}")
+                    status = 1
+                    continue
                 print(result.summary())
                 _save_json(result, out / f"perturbation_{quantity}_route{route}.json")
         elif method == "montecarlo":

@@ -66,6 +66,24 @@ def test_uq_perturbation_all_routes(tmp_path, capsys):
     assert (tmp_path / "perturbation_flutter_route2.json").exists()
 
 
+def test_uq_perturbation_reports_a_failed_quantity_and_goes_on(tmp_path, capsys):
+    """At 11 km the transport wing (DLM) is far above its onset (4.04 km): the Hopf solve
+    from there has no flutter point near it (Newton heads for the in-vacuo root at
+    ~137 km). Each route's flutter line says so, its damping is still printed and the
+    next route still runs; the exit code says something failed."""
+    rc = main(["uq", str(CASES / "transport_wing_dlm.yaml"), "--method", "perturbation",
+               "--route", "all", "--at", "11", "--mode", "1", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 1
+    for label, route in (("1", "1"), ("1+2", "2")):
+        assert f"perturbation, route {route}, damping of mode 1" in out
+        assert (f"route {label} flutter: solver failed: flutter solve for mode 1 (onset) "
+                f"NOT converged: no flutter point near the start") in out
+        assert (tmp_path / f"perturbation_damping_route{route}.json").exists()
+        assert not (tmp_path / f"perturbation_flutter_route{route}.json").exists()
+    assert "route 1+2+3: not available" in out
+
+
 def test_uq_at_a_given_point_follows_one_mode(tmp_path, capsys):
     """--at/--mode: the damping analysed where the user says (the mode alone followed along
     the sweep to it, not the whole track), the same number as a direct analysis there;
