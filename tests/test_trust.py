@@ -276,11 +276,12 @@ def test_tracking_identity_rejects_conjugates_and_branch_jumps():
 
 
 def test_hopf_point_outside_the_envelope_is_no_flutter_point():
-    """From a start on the stable side, the Goland wing's Hopf Newton in altitude reaches
-    the trivial root of an undamped structure (every mode neutral at zero density, here
-    ~156 km of the ISA expressions' extension) rather than the onset at 5.64 km: refused
-    with a message, not reported as a flutter altitude. From next to the crossing it is
-    the onset."""
+    """From a start on the stable side, the Goland wing's Hopf Newton in altitude heads
+    for the trivial root of an undamped structure (every mode neutral at zero density:
+    ~156 km of the ISA expressions' extension, where the exact Newton converged) rather
+    than the onset at 5.64 km: refused with a message, not reported as a flutter
+    altitude. From next to the crossing it is the onset. The exact Newton (route 1's
+    series residual) converging out there is refused too."""
     from casflutter.stability.eigen import initial_guess, solve_eigen
 
     model = build_model(CASES / "goland_altitude.yaml")
@@ -289,9 +290,16 @@ def test_hopf_point_outside_the_envelope_is_no_flutter_point():
     sol = solve_eigen(model.system, blocks, *initial_guess(blocks, 1))
     point = solve_flutter(model.residual("2"), far, "altitude", 12.0, sol.eigenvalue,
                           sol.eigenvector, mode=1, sensitivities=False)
+    # the series Newton stops at the envelope's edge, and the exact Newton (an LU a step
+    # on a CFD model) is not sent after it
     assert not point.success and not point.sensitivities
-    assert point.message.startswith("no flutter point near the start")
-    assert "outside the flight envelope" in point.message and point.value > 20.0
+    assert point.message.startswith("no flutter point near the start: the Hopf solve was "
+                                    "leaving the flight envelope at altitude = 19.9")
+    assert point.method == "hopf-series"
+    exact = solve_flutter(model.residual("2"), far, "altitude", 12.0, sol.eigenvalue,
+                          sol.eigenvector, mode=1, sensitivities=False, method="newton")
+    assert not exact.success and exact.value > 20.0
+    assert "converged outside the flight envelope" in exact.message
     onset = flutter_case(model)[0]
     assert onset.success and abs(onset.value - 5.64076) < 1e-4
 

@@ -232,7 +232,7 @@ def _newton_series(problem, x0, par, *, tol, shift: complex, terms: int = 4,
     return x, False, history, iterations, f"exact residual after {max_shifts} series shifts"
 
 
-_OUTSIDE = "no flutter point near the start: the Hopf solve converged"
+_OUTSIDE = "no flutter point near the start: the Hopf solve"
 
 #: a Hopf point below this fraction of the start's dynamic pressure is the in-vacuo one
 TRIVIAL_DYNAMIC_PRESSURE = 1e-6
@@ -247,12 +247,28 @@ def _outside_envelope(flight, parameter, mu, speed, density) -> str:
     try:
         flight.with_parameter(parameter, mu)
     except ValueError as exc:
-        return f"{_OUTSIDE} outside the flight envelope ({exc})"
+        return f"{_OUTSIDE} converged outside the flight envelope ({exc})"
     q0 = 0.5 * float(flight.density) * float(flight.speed) ** 2
     if not np.isfinite(speed * density) or \
             0.5 * density * speed**2 < TRIVIAL_DYNAMIC_PRESSURE * q0:
-        return (f"{_OUTSIDE} at zero dynamic pressure ({parameter} = {mu:.6g}: the "
-                f"in-vacuo mode, neutral without structural damping)")
+        return (f"{_OUTSIDE} converged at zero dynamic pressure ({parameter} = {mu:.6g}: "
+                f"the in-vacuo mode, neutral without structural damping)")
+    return ""
+
+
+def _heading_out(flight, parameter, mu, mu0) -> str:
+    """Why a failed Hopf iterate at ``mu``, travelled to from ``mu0``, is leaving the
+    flight envelope (5 % further along it is outside, or at zero dynamic pressure), or
+    "" if it is not."""
+    probe = mu + 0.05 * (mu - mu0)
+    try:
+        far = flight.with_parameter(parameter, probe)
+    except ValueError as exc:
+        return (f"{_OUTSIDE} was leaving the flight envelope at {parameter} = {mu:.6g} "
+                f"({exc})")
+    if far.dynamic_pressure < TRIVIAL_DYNAMIC_PRESSURE * flight.dynamic_pressure:
+        return (f"{_OUTSIDE} was heading to zero dynamic pressure at {parameter} = "
+                f"{mu:.6g}")
     return ""
 
 
@@ -301,9 +317,13 @@ def solve_flutter(residual: SchurResidual, flight, parameter: str, mu0: float, l
     # the series is centred on the damped start lam0 (its LU serves the first iterations)
     x, success, history, iterations, why = run(problem, x0, par, tol=tol, terms=terms,
                                                shift=complex(lam0))
-    if not success and method == "series" and auto:
+    heading = "" if success else _heading_out(flight, parameter, float(x[-1]) * mu_ref, mu0)
+    if heading:
+        why = heading
+    elif not success and method == "series" and auto:
         # the exact Newton from the same start: slower, but its region of convergence
-        # does not depend on a series (a fallback, marked in the method name)
+        # does not depend on a series (a fallback, marked in the method name; not where
+        # the series Newton was leaving the envelope: it would follow, an LU a step)
         x, success, more, its, why = _newton_rootfinder(problem, x0, par, tol=tol)
         history, iterations, method = history + more, iterations + its, "series>newton"
     mu, omega, speed, density = (float(v) for v in built["physical"](x, par))
