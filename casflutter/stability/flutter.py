@@ -248,9 +248,8 @@ def _outside_envelope(flight, parameter, mu, speed, density) -> str:
         flight.with_parameter(parameter, mu)
     except ValueError as exc:
         return f"{_OUTSIDE} converged outside the flight envelope ({exc})"
-    q0 = 0.5 * float(flight.density) * float(flight.speed) ** 2
     if not np.isfinite(speed * density) or \
-            0.5 * density * speed**2 < TRIVIAL_DYNAMIC_PRESSURE * q0:
+            0.5 * density * speed**2 < TRIVIAL_DYNAMIC_PRESSURE * flight.dynamic_pressure:
         return (f"{_OUTSIDE} converged at zero dynamic pressure ({parameter} = {mu:.6g}: "
                 f"the in-vacuo mode, neutral without structural damping)")
     return ""
