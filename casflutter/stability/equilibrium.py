@@ -443,8 +443,13 @@ def route3_eigen(mean, theta=None, *, tol: float = 1e-12, maxiter: int = 30,
                            krylov=eqm.system.krylov)
     basis = mean.mode_map.numeric(theta)
     blocks = system.blocks(basis.omega, basis.phi, mean.basis.damping, mean.flight)
-    return solve_eigen(system, blocks, sol.eigenvalue, sol.eigenvector, s=sol.eigenvector,
-                       method="exact", tol=tol, maxiter=maxiter, on_failure=on_failure)
+    try:
+        return solve_eigen(system, blocks, sol.eigenvalue, sol.eigenvector,
+                           s=sol.eigenvector, method="exact", tol=tol, maxiter=maxiter,
+                           on_failure=on_failure)
+    finally:
+        # a sample's factorisations serve no other sample (see route3_flutter)
+        system.resolvent.solver.clear()
 
 
 def _tangent_step(aero, eq, dw, dx, size: float):
@@ -713,7 +718,7 @@ def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, st
     # a secant step longer than a quarter of the start value is not trusted (the damping
     # curve bends between the start and the crossing): such steps are cut to it
     max_step = 0.25 * abs(mu) + 1e-3
-    fl = mean.flight
+    fl, system = mean.flight, None
     while True:
         try:
             fl = mean.flight.with_parameter(parameter, mu)
@@ -723,6 +728,11 @@ def route3_flutter(mean, theta=None, *, parameter: str = "speed", value=None, st
         # lam_conv = lam_phys L/U: keep the physical eigenvalue for the start
         lam = lam * U / fl.speed
         U = float(fl.speed)
+        if system is not None:
+            # the last step's factorisations are of other operators: freed now, not left
+            # to the cache budget and the garbage collector (on the tiny 3D wing the CLI's
+            # route-3 secant reached 14 GB beside another run and was killed)
+            system.resolvent.solver.clear()
         eq, system, blocks, sol, failure = _eigen_about_equilibrium(mean, theta, basis, fl,
                                                                     eq, lam, p)
         if failure:
