@@ -181,6 +181,8 @@ class _Newton:
         self.aero, self.mach, self.K, self.T, self.weight = aero, mach, K, T, weight
         self.r_ref, self.s_ref, self.rtol, self.maxiter = r_ref, s_ref, rtol, maxiter
         self.backend, self.krylov = backend, krylov
+        # the magnitudes of the structural residual's terms (structural_floor)
+        self._abs_K, self._abs_TT, self._abs_weight = np.abs(K), np.abs(T.T), np.abs(weight)
 
     def residuals(self, w, u, c):
         with np.errstate(all="ignore"):
@@ -194,8 +196,7 @@ class _Newton:
         sum of the magnitudes of its terms, |K||u| + c|T^T||g| + |f_w| (K u cancels across
         stiff, mixed-unit DOFs: on a stiff box this is ~1e-11 of the force, above a 1e-12
         rtol, and Newton would wander there until it fails)."""
-        mag = (np.abs(self.K) @ np.abs(u) + c * (np.abs(self.T.T) @ np.abs(g))
-               + np.abs(self.weight))
+        mag = self._abs_K @ np.abs(u) + c * (self._abs_TT @ np.abs(g)) + self._abs_weight
         return float(np.finfo(float).eps * np.linalg.norm(mag)) / self.s_ref
 
     def solve(self, w, u, c, max_halvings: int = 10):

@@ -238,37 +238,40 @@ _OUTSIDE = "no flutter point near the start: the Hopf solve"
 TRIVIAL_DYNAMIC_PRESSURE = 1e-6
 
 
-def _outside_envelope(flight, parameter, mu, speed, density) -> str:
-    """Why a converged Hopf point is no flutter point, or "". The expressions of the
-    flight parameter (ISA included) extend past the physical range, and with no
-    structural damping every mode is neutral at zero dynamic pressure: from a start far
-    from any onset Newton can reach that trivial root (an altitude of 143 km, found on the
-    transport wing at 7 km) -- a result, not a flutter point."""
+def _envelope_problem(flight, parameter, mu, dynamic_pressure) -> str:
+    """Why ``parameter`` = mu with dynamic pressure ``dynamic_pressure`` (Pa) is no flight
+    condition of a flutter point, or "". The expressions of the flight parameter (ISA
+    included) extend past the physical range, and with no structural damping every mode
+    is neutral at zero dynamic pressure: from a start far from any onset Newton can reach
+    that trivial root (an altitude of 143 km, found on the transport wing at 7 km)."""
     try:
         flight.with_parameter(parameter, mu)
     except ValueError as exc:
-        return f"{_OUTSIDE} converged outside the flight envelope ({exc})"
-    if not np.isfinite(speed * density) or \
-            0.5 * density * speed**2 < TRIVIAL_DYNAMIC_PRESSURE * flight.dynamic_pressure:
-        return (f"{_OUTSIDE} converged at zero dynamic pressure ({parameter} = {mu:.6g}: "
-                f"the in-vacuo mode, neutral without structural damping)")
+        return f"outside the flight envelope ({exc})"
+    if not np.isfinite(dynamic_pressure) or \
+            dynamic_pressure < TRIVIAL_DYNAMIC_PRESSURE * flight.dynamic_pressure:
+        return (f"at zero dynamic pressure ({parameter} = {mu:.6g}: the in-vacuo mode, "
+                f"neutral without structural damping)")
     return ""
+
+
+def _outside_envelope(flight, parameter, mu, speed, density) -> str:
+    """Why a converged Hopf point is no flutter point (:func:`_envelope_problem`), or ""."""
+    why = _envelope_problem(flight, parameter, mu, 0.5 * density * speed**2)
+    return f"{_OUTSIDE} converged {why}" if why else ""
 
 
 def _heading_out(flight, parameter, mu, mu0) -> str:
     """Why a failed Hopf iterate at ``mu``, travelled to from ``mu0``, is leaving the
-    flight envelope (5 % further along it is outside, or at zero dynamic pressure), or
-    "" if it is not."""
+    flight envelope (5 % further along it is no flight condition), or "" if it is not."""
     probe = mu + 0.05 * (mu - mu0)
     try:
-        far = flight.with_parameter(parameter, probe)
-    except ValueError as exc:
-        return (f"{_OUTSIDE} was leaving the flight envelope at {parameter} = {mu:.6g} "
-                f"({exc})")
-    if far.dynamic_pressure < TRIVIAL_DYNAMIC_PRESSURE * flight.dynamic_pressure:
-        return (f"{_OUTSIDE} was heading to zero dynamic pressure at {parameter} = "
-                f"{mu:.6g}")
-    return ""
+        q = flight.with_parameter(parameter, probe).dynamic_pressure
+    except ValueError:
+        q = np.nan                       # _envelope_problem says why
+    why = _envelope_problem(flight, parameter, probe, q)
+    return (f"{_OUTSIDE} was leaving the flight envelope at {parameter} = {mu:.6g} (5 % "
+            f"further it is {why})") if why else ""
 
 
 #: Hopf Newton variants by name (see :func:`solve_flutter`)
